@@ -1,1 +1,13 @@
+//! The zerobot compiler: checks a task file (every problem located, all at once), resolves its
+//! defaults and lowers it into the plan the runtime executes.
 
+pub mod compile;
+pub mod defaults;
+pub mod files;
+pub mod inputs;
+pub mod lower;
+pub mod math;
+pub mod plan;
+
+pub use compile::{CompileError, CompileOptions, Compiled, compile_file, plan_json, write_plan};
+pub use plan::{PLAN_VERSION, Plan};

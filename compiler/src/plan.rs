@@ -1,0 +1,343 @@
+//! The plan: the contract between the compiler and the runtime. Plain data, versioned,
+//! documented in `docs/plan.md`. Every default is resolved here; the runtime never reads YAML.
+//!
+//! Units: metres, seconds, kilograms, radians (angles in the plan are always radians, even where
+//! the task file takes degrees). Quaternions are `[w, x, y, z]` and unit length. Paths are
+//! relative to `base_dir`, which is relative to the directory holding `plan.json`.
+
+use serde::{Deserialize, Serialize};
+
+/// Bumped whenever a field changes meaning or is removed.
+pub const PLAN_VERSION: u32 = 1;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plan {
+    pub plan_version: u32,
+    /// The zerobot build that wrote the plan, e.g. `zerobot 0.1.0`.
+    pub generator: String,
+    pub task: TaskInfo,
+    /// The directory the paths below are relative to, relative to the plan's own directory.
+    pub base_dir: String,
+    /// Every input file with its content hash: a plan is reproducible from exactly these.
+    pub inputs: Vec<InputFile>,
+    /// The method first (`zerobot`), then each baseline in the order the task lists them.
+    pub variants: Vec<Variant>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskInfo {
+    pub name: String,
+    pub description: Option<String>,
+    /// The task file, relative to `base_dir`.
+    pub source: String,
+    pub source_blake3: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputFile {
+    /// What the file is, as a key path of the task file, e.g. `object.mesh.generated`.
+    pub role: String,
+    pub path: String,
+    pub bytes: u64,
+    pub blake3: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Variant {
+    /// `zerobot` or a baseline name (`zb_noprior`, `acdc_nn`, …).
+    pub name: String,
+    pub description: String,
+    pub sim: SimConfig,
+    pub train: TrainConfig,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pose {
+    pub position: [f64; 3],
+    pub quat_wxyz: [f64; 4],
+}
+
+impl Pose {
+    pub const IDENTITY: Pose = Pose {
+        position: [0.0; 3],
+        quat_wxyz: [1.0, 0.0, 0.0, 0.0],
+    };
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimConfig {
+    pub physics_dt: f64,
+    pub control_dt: f64,
+    /// Physics steps per control step (`control_dt / physics_dt`).
+    pub substeps: u32,
+    pub solver_iterations: u32,
+    pub gravity: [f64; 3],
+    pub object: ObjectBody,
+    pub view: Option<ViewConfig>,
+    pub background: Vec<StaticBody>,
+    pub gripper: GripperConfig,
+    pub articulation: Option<ArticulationConfig>,
+    pub reset: ResetConfig,
+    pub workspace: Aabb,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectBody {
+    pub name: String,
+    pub mesh: ObjectMesh,
+    pub mass: f64,
+    pub friction: f64,
+    pub restitution: f64,
+    /// Collision geometry: a convex decomposition with at most this many hulls.
+    pub max_convex_hulls: u32,
+}
+
+/// Where a variant's object mesh comes from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "source", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ObjectMesh {
+    /// The image-to-3D mesh; scale and `world_from_object` are recovered by real2sim (ICP
+    /// against the view's depth cloud).
+    Generated { path: String },
+    /// The reference (scanned) mesh, metric, in the object frame.
+    Reference { path: String },
+    /// A Poisson surface reconstructed from the view's partial cloud (ZB-NoPrior).
+    PoissonFromView,
+    /// The nearest mesh of a library by geometric similarity to the cloud (ACDC-NN stand-in).
+    NearestInLibrary { library: String },
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ViewConfig {
+    pub rgb: String,
+    pub depth: String,
+    pub mask: String,
+    pub depth_scale: f64,
+    pub intrinsics: Intrinsics,
+    /// OpenCV optical frame: x right, y down, z forward.
+    pub world_from_camera: Pose,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Intrinsics {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub width: u32,
+    pub height: u32,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StaticBody {
+    pub name: String,
+    pub shape: Shape,
+    pub world_from_body: Pose,
+    pub friction: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Shape {
+    Box { half_extents: [f64; 3] },
+    /// A wedge rising along +x, frame at the centre of its bounding box.
+    Ramp { length: f64, width: f64, height: f64 },
+    Cylinder { radius: f64, half_height: f64 },
+    Mesh { path: String, scale: f64 },
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GripperConfig {
+    /// `builtin:franka_hand` or a path to a URDF.
+    pub urdf: String,
+    /// Grip force limit per finger, newtons.
+    pub grip_force: f64,
+    /// Start pose of the Cartesian baselines; `null` means 0.3 m above the object, pointing down.
+    pub home: Option<Pose>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArticulationConfig {
+    pub urdf: String,
+    pub joint: String,
+    pub joint_type: JointType,
+    pub tracked_link: String,
+    /// `[lower, upper]`: radians (revolute) or metres (prismatic).
+    pub limits: [f64; 2],
+    pub world_from_base: Pose,
+    pub fixed_base: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JointType {
+    Revolute,
+    Prismatic,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResetConfig {
+    /// Full extent `[x, y]` of the square the initial position is drawn from (0 = fixed).
+    pub position_xy: [f64; 2],
+    /// Range of yaw added to the observed yaw, radians.
+    pub yaw: [f64; 2],
+    pub drop_height: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Aabb {
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    pub algorithm: Algorithm,
+    pub envs: u32,
+    pub time_limit_s: f64,
+    pub success_threshold: f64,
+    pub seeds: Vec<u64>,
+    pub episode_steps: u32,
+    pub checkpoint_every: u32,
+    /// The state vector's parts in order, with their sizes.
+    pub observation: Vec<ObservationPart>,
+    pub action_space: ActionSpace,
+    pub reward: RewardConfig,
+    pub goal: Pose,
+    pub success: SuccessConfig,
+    pub ppo: Option<PpoConfig>,
+    pub cem: Option<CemConfig>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Algorithm {
+    Ppo,
+    /// Cross-entropy method over open-loop action sequences (TrajOpt-Rew).
+    Cem,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObservationPart {
+    pub name: String,
+    pub size: u32,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionSpace {
+    pub kind: ActionKind,
+    /// Policy actions are residuals on the down-scaled goal-flow vector (ZeroBot-Res).
+    pub residual_on_goal_flow: bool,
+    pub flow_action_scale: f64,
+    pub max_step_translation: f64,
+    pub max_step_rotation: f64,
+    pub stages: Vec<StageConfig>,
+    pub contact_selection: ContactSelection,
+    pub sampler: SamplerConfig,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionKind {
+    /// Contact action space: teleport into a sampled contact, then the policy acts.
+    Contact,
+    /// 6-D end-effector deltas from the home pose only (NoContAct baselines).
+    Cartesian,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactSelection {
+    /// p = (1−K)·softmax(V/T) + K/N over sampled candidates; argmax at test.
+    ValueSoftmax,
+    /// Coarse-to-fine zoom over an octree of contact locations (CRL-Octree).
+    OctreeZoom,
+    /// No contact selection (Cartesian action spaces).
+    None,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageConfig {
+    pub name: String,
+    pub contacts: Vec<String>,
+    pub policy_steps: u32,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SamplerConfig {
+    pub candidates: u32,
+    pub uniform_k: f64,
+    pub temperature: f64,
+    pub warmup_episodes: u32,
+    pub warmup_k: f64,
+    pub contact_margin: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardConfig {
+    /// Always `goal_flow`: −mean‖T_goal·T_obj⁻¹·p − p‖ over surface points p.
+    pub kind: String,
+    pub flow_points: u32,
+    /// Weight of the gripper–object contact reward (NoContAct-Rew, TrajOpt-Rew); 0 otherwise.
+    pub contact_reward_scale: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuccessConfig {
+    pub position_tolerance: Option<f64>,
+    /// Radians.
+    pub rotation_tolerance: Option<f64>,
+    pub mean_flow_below: Option<f64>,
+    pub com_raised_at_least: Option<f64>,
+    /// Radians (revolute) or metres (prismatic).
+    pub joint_at_least: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PpoConfig {
+    pub learning_rate: f64,
+    pub gamma: f64,
+    pub gae_lambda: f64,
+    pub clip: f64,
+    pub rollout_steps: u32,
+    pub epochs: u32,
+    pub minibatches: u32,
+    pub value_coef: f64,
+    pub entropy_coef: f64,
+    pub max_grad_norm: f64,
+    pub hidden: Vec<u32>,
+    pub normalize_observations: bool,
+    pub normalize_rewards: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CemConfig {
+    pub population: u32,
+    pub elites: u32,
+    pub iterations: u32,
+    /// Lower bound on each action dimension's standard deviation (covariance clamping).
+    pub min_std: f64,
+}

@@ -1,0 +1,1 @@
+fn main() { print!("{}", zerobot_spec::schema::task_schema_text()); }
