@@ -33,6 +33,8 @@ const MAGICS: [&[u8]; 9] = [
     b"<robot name=\"r\">",
 ];
 
+type Loader = dyn Fn(&Path) -> bool;
+
 /// Runs one loader on one file and returns whether it succeeded; a panic fails the test.
 fn outcome(case: usize, loader: &str, load: impl FnOnce() -> bool) -> bool {
     match catch_unwind(AssertUnwindSafe(load)) {
@@ -60,7 +62,7 @@ fn run_all_loaders(dir: &Path, case: usize, bytes: &[u8]) -> Vec<&'static str> {
     }
     let file = dir.join("input.bin");
     std::fs::write(&file, bytes).unwrap();
-    let loaders: [(&'static str, &dyn Fn(&Path) -> bool); 4] = [
+    let loaders: [(&'static str, &Loader); 4] = [
         ("load_rgb", &|p| load_rgb(p).is_ok()),
         ("load_depth", &|p| load_depth(p).is_ok()),
         ("load_mask", &|p| load_mask(p).is_ok()),
@@ -107,7 +109,7 @@ fn mutated_valid_files_never_panic() {
             let position = (rng.next() as usize) % bytes.len();
             bytes[position] = rng.next() as u8;
         }
-        if rng.next() % 3 == 0 {
+        if rng.next().is_multiple_of(3) {
             bytes.truncate((rng.next() as usize) % bytes.len());
         }
         run_all_loaders(dir.path(), case, &bytes);

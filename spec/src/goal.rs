@@ -16,7 +16,7 @@ pub struct GoalSpec {
     /// pose the goal moves with it.
     pub relative_pose: PoseSpec,
     /// When an episode counts as a success: every criterion given must hold. Give at least one.
-    pub success: SuccessSpec,
+    pub success: Sp<SuccessSpec>,
 }
 
 /// The success region. All criteria given must hold at the same time.

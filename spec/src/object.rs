@@ -39,7 +39,7 @@ pub struct ViewSpec {
     /// Object mask (PNG, same size as the depth image): nonzero pixels are the object.
     pub mask: Sp<String>,
     /// The camera that took the view.
-    pub camera: CameraSpec,
+    pub camera: Sp<CameraSpec>,
 }
 
 /// A pinhole camera: intrinsics and pose. Give exactly one of `world_from_camera` and `look_at`.

@@ -17,9 +17,9 @@ pub(crate) fn lower_success(
     lowerer: &mut Lowerer,
     goal: &GoalSpec,
     joint: Option<JointType>,
-    goal_span: zerobot_spec::Span,
 ) -> SuccessConfig {
-    let success = &goal.success;
+    let success = &goal.success.value;
+    let goal_span = goal.success.span;
     let criteria = [
         success.position_tolerance.is_some(),
         success.rotation_tolerance_deg.is_some(),

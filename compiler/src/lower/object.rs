@@ -157,7 +157,7 @@ fn lower_view(lowerer: &mut Lowerer, view: &ViewSpec) -> Option<ViewConfig> {
     })
 }
 
-fn camera_pose(lowerer: &mut Lowerer, camera: &CameraSpec) -> Option<Pose> {
+fn camera_pose(lowerer: &mut Lowerer, camera: &Sp<CameraSpec>) -> Option<Pose> {
     match (&camera.world_from_camera, &camera.look_at) {
         (Some(world_from_camera), None) => {
             pose(lowerer, "`object.view.camera.world_from_camera`", world_from_camera)
@@ -199,7 +199,7 @@ fn camera_pose(lowerer: &mut Lowerer, camera: &CameraSpec) -> Option<Pose> {
             lowerer.report(
                 Diagnostic::new(
                     "compiler::camera_pose_missing",
-                    camera.intrinsics.fx.span,
+                    camera.span,
                     "`object.view.camera` has no pose",
                 )
                 .label("camera without a pose")

@@ -39,7 +39,7 @@ pub fn lower_task(input: &LowerInput) -> Result<Plan, Vec<Diagnostic>> {
     let articulation = task.articulation.as_ref().map(|a| lower_articulation(&mut lowerer, a));
     let joint_type = articulation.as_ref().and_then(|a| a.as_ref().map(|a| a.joint_type));
     let goal = lower_goal(&mut lowerer, &task.goal);
-    let success = lower_success(&mut lowerer, &task.goal, joint_type, task.name.span);
+    let success = lower_success(&mut lowerer, &task.goal, joint_type);
     let stages = lower_stages(&mut lowerer, &task.stages);
     let rates = lower_rates(&mut lowerer, task.sim.as_ref());
     let reset = lower_reset(&mut lowerer, task.randomize.as_ref(), rates.drop_height);
