@@ -12,7 +12,11 @@ use zerobot_compiler::{CompileError, CompileOptions, Compiled, compile_file, wri
 use crate::report::{render_text, to_json};
 
 #[derive(Debug, Parser)]
-#[command(name = "zerobot", version, about = "Learn a manipulation task from one RGB-D view and a goal pose")]
+#[command(
+    name = "zerobot",
+    version,
+    about = "Learn a manipulation task from one RGB-D view and a goal pose"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -94,10 +98,14 @@ fn collect_tasks(paths: &[PathBuf], flags: &PathFlags) -> Result<Vec<(PathBuf, P
         if path.is_dir() {
             let root = flags.root.clone().unwrap_or_else(|| path.clone());
             let mut found = Vec::new();
-            find_yaml(path, &mut found, 0).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            find_yaml(path, &mut found, 0)
+                .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
             found.sort();
             if found.is_empty() {
-                return Err(format!("{} holds no task files (*.yaml, *.yml)", path.display()));
+                return Err(format!(
+                    "{} holds no task files (*.yaml, *.yml)",
+                    path.display()
+                ));
             }
             tasks.extend(found.into_iter().map(|f| (f, root.clone())));
         } else {
@@ -128,7 +136,11 @@ fn find_yaml(dir: &Path, found: &mut Vec<PathBuf>, depth: usize) -> std::io::Res
 
 fn options_for(root: PathBuf, flags: &PathFlags, plan_dir: Option<PathBuf>) -> CompileOptions {
     CompileOptions {
-        root: Some(if root.as_os_str().is_empty() { PathBuf::from(".") } else { root }),
+        root: Some(if root.as_os_str().is_empty() {
+            PathBuf::from(".")
+        } else {
+            root
+        }),
         allow_outside_root: flags.allow_outside_root,
         plan_dir,
     }
@@ -175,12 +187,26 @@ fn validate(paths: &[PathBuf], format: Format, flags: &PathFlags) -> ExitCode {
         match result {
             Ok(Compiled { plan, .. }) => {
                 let variants: Vec<&str> = plan.variants.iter().map(|v| v.name.as_str()).collect();
-                rows.push((file, "ok".to_owned(), plan.task.name.clone(), variants.len(), 0, elapsed_ms));
+                rows.push((
+                    file,
+                    "ok".to_owned(),
+                    plan.task.name.clone(),
+                    variants.len(),
+                    0,
+                    elapsed_ms,
+                ));
             }
             Err(error) => {
                 failed += 1;
                 let json = report_failure(&file, &error, format);
-                rows.push((file, "error".to_owned(), "-".to_owned(), 0, json.len(), elapsed_ms));
+                rows.push((
+                    file,
+                    "error".to_owned(),
+                    "-".to_owned(),
+                    0,
+                    json.len(),
+                    elapsed_ms,
+                ));
                 all_json.extend(json);
             }
         }
@@ -190,7 +216,10 @@ fn validate(paths: &[PathBuf], format: Format, flags: &PathFlags) -> ExitCode {
         Format::Text => {
             let width = rows.iter().map(|r| r.0.len()).max().unwrap_or(4).max(4);
             let mut out = String::new();
-            out.push_str(&format!("{:<width$}  {:<6} {:<18} {:>8} {:>8} {:>9}\n", "FILE", "STATUS", "TASK", "VARIANTS", "PROBLEMS", "TIME"));
+            out.push_str(&format!(
+                "{:<width$}  {:<6} {:<18} {:>8} {:>8} {:>9}\n",
+                "FILE", "STATUS", "TASK", "VARIANTS", "PROBLEMS", "TIME"
+            ));
             for (file, status, name, variants, problems, ms) in &rows {
                 out.push_str(&format!("{file:<width$}  {status:<6} {name:<18} {variants:>8} {problems:>8} {ms:>7.1}ms\n"));
             }
@@ -210,12 +239,17 @@ fn validate(paths: &[PathBuf], format: Format, flags: &PathFlags) -> ExitCode {
                     serde_json::json!({"file": file, "ok": status == "ok", "task": name, "variants": variants, "problems": problems})
                 })
                 .collect();
-            let doc = serde_json::json!({"ok": failed == 0, "files": files, "diagnostics": all_json});
+            let doc =
+                serde_json::json!({"ok": failed == 0, "files": files, "diagnostics": all_json});
             println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
         }
     }
     let _ = std::io::stdout().flush();
-    if failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+    if failed == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
 }
 
 fn compile(task: &Path, output: Option<&Path>, format: Format, flags: &PathFlags) -> ExitCode {
@@ -228,7 +262,10 @@ fn compile(task: &Path, output: Option<&Path>, format: Format, flags: &PathFlags
     let output_dir = match output {
         Some(dir) => dir.to_path_buf(),
         None => {
-            let stem = task.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "task".to_owned());
+            let stem = task
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "task".to_owned());
             PathBuf::from("build").join(stem)
         }
     };
@@ -239,14 +276,25 @@ fn compile(task: &Path, output: Option<&Path>, format: Format, flags: &PathFlags
         Err(error) => {
             let json = report_failure(&file, &error, format);
             if format == Format::Json {
-                println!("{}", serde_json::to_string_pretty(&serde_json::json!({"ok": false, "diagnostics": json})).unwrap_or_default());
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(
+                        &serde_json::json!({"ok": false, "diagnostics": json})
+                    )
+                    .unwrap_or_default()
+                );
             }
             return ExitCode::FAILURE;
         }
     };
     match write_plan(&compiled.plan, &output_dir) {
         Ok(path) => {
-            let variants: Vec<&str> = compiled.plan.variants.iter().map(|v| v.name.as_str()).collect();
+            let variants: Vec<&str> = compiled
+                .plan
+                .variants
+                .iter()
+                .map(|v| v.name.as_str())
+                .collect();
             match format {
                 Format::Text => println!(
                     "compiled {} → {} ({} variant(s): {})",
@@ -264,7 +312,10 @@ fn compile(task: &Path, output: Option<&Path>, format: Format, flags: &PathFlags
             ExitCode::SUCCESS
         }
         Err(error) => {
-            eprintln!("error: cannot write the plan to {}: {error}", output_dir.display());
+            eprintln!(
+                "error: cannot write the plan to {}: {error}",
+                output_dir.display()
+            );
             ExitCode::FAILURE
         }
     }

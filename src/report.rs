@@ -53,7 +53,10 @@ impl miette::Diagnostic for Located<'_> {
         let mut labels = vec![LabeledSpan::new_primary_with_span(label, (offset, len))];
         for (span, text) in &self.diagnostic.related {
             let (offset, len) = clamp(*span);
-            labels.push(LabeledSpan::new_with_span(Some(text.clone()), (offset, len)));
+            labels.push(LabeledSpan::new_with_span(
+                Some(text.clone()),
+                (offset, len),
+            ));
         }
         Some(Box::new(labels.into_iter()))
     }
@@ -67,7 +70,9 @@ pub fn render_text(file: &str, source: &str, diagnostics: &[Diagnostic], color: 
     } else {
         GraphicalTheme::unicode_nocolor()
     };
-    let handler = GraphicalReportHandler::new_themed(theme).with_width(100).with_links(false);
+    let handler = GraphicalReportHandler::new_themed(theme)
+        .with_width(100)
+        .with_links(false);
     let mut out = String::new();
     for diagnostic in diagnostics {
         let located = Located {
@@ -76,7 +81,10 @@ pub fn render_text(file: &str, source: &str, diagnostics: &[Diagnostic], color: 
         };
         if handler.render_report(&mut out, &located).is_err() {
             let (line, column) = diagnostic.line_column(source);
-            out.push_str(&format!("{file}:{line}:{column}: {}: {}\n", diagnostic.code, diagnostic.message));
+            out.push_str(&format!(
+                "{file}:{line}:{column}: {}: {}\n",
+                diagnostic.code, diagnostic.message
+            ));
         }
     }
     out
@@ -89,7 +97,8 @@ pub fn to_json(file: &str, source: &str, diagnostics: &[Diagnostic]) -> Vec<serd
         .iter()
         .map(|d| {
             let (line, column) = d.line_column(source);
-            let (end_line, end_column) = zerobot_spec::span::line_column(source, d.span.offset + d.span.len);
+            let (end_line, end_column) =
+                zerobot_spec::span::line_column(source, d.span.offset + d.span.len);
             serde_json::json!({
                 "file": file,
                 "line": line,

@@ -28,7 +28,12 @@ fn stdout(output: &Output) -> String {
 #[test]
 fn validate_the_library_lists_every_task_and_exits_0() {
     let output = zerobot(&["validate", "tasks/"]);
-    assert_eq!(output.status.code(), Some(0), "stderr: {}", String::from_utf8_lossy(&output.stderr));
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "stderr: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     let table = stdout(&output);
     for task in TASKS {
         let row = table
@@ -37,7 +42,10 @@ fn validate_the_library_lists_every_task_and_exits_0() {
             .unwrap_or_else(|| panic!("no row for {task} in\n{table}"));
         assert!(row.contains(" ok "), "{row}");
     }
-    assert!(table.contains("7 task file(s): 7 ok, 0 with problems"), "{table}");
+    assert!(
+        table.contains("7 task file(s): 7 ok, 0 with problems"),
+        "{table}"
+    );
 }
 
 #[test]
@@ -49,11 +57,17 @@ fn every_task_compiles_to_a_byte_identical_plan_twice() {
         for run in 0..2 {
             let dir = out.path().join(format!("{task}_{run}"));
             let output = zerobot(&["compile", &file, "-o", dir.to_str().unwrap()]);
-            assert_eq!(output.status.code(), Some(0), "{task}: {}", String::from_utf8_lossy(&output.stderr));
+            assert_eq!(
+                output.status.code(),
+                Some(0),
+                "{task}: {}",
+                String::from_utf8_lossy(&output.stderr)
+            );
             plans.push(std::fs::read(dir.join("plan.json")).unwrap());
         }
         assert_eq!(plans[0], plans[1], "{task}: two compiles differ");
-        let plan: zerobot_compiler::Plan = serde_json::from_slice(&plans[0]).expect("the plan reads back");
+        let plan: zerobot_compiler::Plan =
+            serde_json::from_slice(&plans[0]).expect("the plan reads back");
         assert_eq!(plan.plan_version, zerobot_compiler::PLAN_VERSION);
         assert_eq!(plan.task.name, task);
         assert_eq!(plan.variants[0].name, "zerobot");
@@ -61,7 +75,12 @@ fn every_task_compiles_to_a_byte_identical_plan_twice() {
         let base = out.path().join(format!("{task}_0")).join(&plan.base_dir);
         for input in &plan.inputs {
             let bytes = std::fs::read(base.join(&input.path)).expect("input exists");
-            assert_eq!(blake3::hash(&bytes).to_hex().to_string(), input.blake3, "{}", input.path);
+            assert_eq!(
+                blake3::hash(&bytes).to_hex().to_string(),
+                input.blake3,
+                "{}",
+                input.path
+            );
         }
     }
 }
@@ -69,9 +88,15 @@ fn every_task_compiles_to_a_byte_identical_plan_twice() {
 #[test]
 fn the_multistage_book_plan_pushes_then_grasps_and_lifts() {
     let out = tempfile::TempDir::new().unwrap();
-    let output = zerobot(&["compile", "tasks/multistage_book.yaml", "-o", out.path().to_str().unwrap()]);
+    let output = zerobot(&[
+        "compile",
+        "tasks/multistage_book.yaml",
+        "-o",
+        out.path().to_str().unwrap(),
+    ]);
     assert_eq!(output.status.code(), Some(0));
-    let plan: zerobot_compiler::Plan = serde_json::from_slice(&std::fs::read(out.path().join("plan.json")).unwrap()).unwrap();
+    let plan: zerobot_compiler::Plan =
+        serde_json::from_slice(&std::fs::read(out.path().join("plan.json")).unwrap()).unwrap();
     let names: Vec<&str> = plan.variants.iter().map(|v| v.name.as_str()).collect();
     assert_eq!(names, ["zerobot", "zb_noprior", "acdc_nn", "oracle_mesh"]);
     let method = &plan.variants[0];
@@ -80,7 +105,12 @@ fn the_multistage_book_plan_pushes_then_grasps_and_lifts() {
         .action_space
         .stages
         .iter()
-        .map(|s| (s.name.as_str(), s.contacts.iter().map(String::as_str).collect()))
+        .map(|s| {
+            (
+                s.name.as_str(),
+                s.contacts.iter().map(String::as_str).collect(),
+            )
+        })
         .collect();
     assert_eq!(stages, [("nudge", vec!["push"]), ("grasp", vec!["grasp"])]);
     assert_eq!(method.train.success.com_raised_at_least, Some(0.05));
@@ -99,13 +129,27 @@ fn json_diagnostics_carry_file_line_column_code_and_help() {
     let doc: serde_json::Value = serde_json::from_slice(&output.stdout).expect("JSON on stdout");
     assert_eq!(doc["ok"], false);
     let diagnostics = doc["diagnostics"].as_array().unwrap();
-    let unknown = diagnostics.iter().find(|d| d["code"] == "spec::unknown_field").expect("unknown key reported");
+    let unknown = diagnostics
+        .iter()
+        .find(|d| d["code"] == "spec::unknown_field")
+        .expect("unknown key reported");
     assert_eq!(unknown["line"], 3);
     assert_eq!(unknown["column"], 1);
     assert_eq!(unknown["help"], "did you mean `object`?");
     assert_eq!(unknown["file"], task.to_str().unwrap());
-    let codes: Vec<&str> = diagnostics.iter().map(|d| d["code"].as_str().unwrap()).collect();
-    assert_eq!(codes, ["spec::missing_field", "spec::missing_field", "spec::missing_field", "spec::unknown_field"]);
+    let codes: Vec<&str> = diagnostics
+        .iter()
+        .map(|d| d["code"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        codes,
+        [
+            "spec::missing_field",
+            "spec::missing_field",
+            "spec::missing_field",
+            "spec::unknown_field"
+        ]
+    );
 }
 
 #[test]
@@ -113,10 +157,18 @@ fn problems_exit_1_and_usage_errors_exit_2() {
     let dir = tempfile::TempDir::new().unwrap();
     let task = dir.path().join("broken.yaml");
     std::fs::write(&task, "version: [").unwrap();
-    let output = zerobot(&["compile", task.to_str().unwrap(), "-o", dir.path().join("out").to_str().unwrap()]);
+    let output = zerobot(&[
+        "compile",
+        task.to_str().unwrap(),
+        "-o",
+        dir.path().join("out").to_str().unwrap(),
+    ]);
     assert_eq!(output.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&output.stderr).contains("spec::yaml_syntax"));
-    assert!(!dir.path().join("out/plan.json").exists(), "no plan is written for a broken task");
+    assert!(
+        !dir.path().join("out/plan.json").exists(),
+        "no plan is written for a broken task"
+    );
     assert_eq!(zerobot(&["compile"]).status.code(), Some(2));
     assert_eq!(zerobot(&["frobnicate"]).status.code(), Some(2));
     let missing = zerobot(&["validate", "no/such/task.yaml"]);
@@ -128,6 +180,9 @@ fn problems_exit_1_and_usage_errors_exit_2() {
 fn schema_command_prints_the_committed_schema() {
     let output = zerobot(&["schema"]);
     assert_eq!(output.status.code(), Some(0));
-    let committed = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("schema/task.schema.json")).unwrap();
+    let committed = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("schema/task.schema.json"),
+    )
+    .unwrap();
     assert_eq!(stdout(&output), committed);
 }

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use zerobot_spec::{Diagnostic, Span};
 
 use crate::files::{PathPolicy, relative_path};
-use crate::lower::variants::LowerInput;
 use crate::lower::lower_task;
+use crate::lower::variants::LowerInput;
 use crate::plan::Plan;
 
 #[derive(Debug, Clone, Default)]
@@ -34,7 +34,10 @@ pub enum CompileError {
     Unreadable { path: PathBuf, reason: String },
     /// The task file has problems; `text` is its content, for rendering them.
     #[error("the task file has {} problem(s)", diagnostics.len())]
-    Invalid { text: String, diagnostics: Vec<Diagnostic> },
+    Invalid {
+        text: String,
+        diagnostics: Vec<Diagnostic>,
+    },
 }
 
 /// Reads, checks and lowers a task file.
@@ -81,13 +84,19 @@ pub fn compile_file(path: &Path, options: &CompileOptions) -> Result<Compiled, C
     let task = zerobot_spec::load_task(&source).map_err(|d| invalid(&source, d))?;
 
     let absolute = path.canonicalize().map_err(|e| unreadable(e.to_string()))?;
-    let task_dir = absolute.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("/"));
+    let task_dir = absolute
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("/"));
     let root = match &options.root {
-        Some(root) => root.canonicalize().map_err(|e| unreadable(format!("the library root {}: {e}", root.display())))?,
+        Some(root) => root
+            .canonicalize()
+            .map_err(|e| unreadable(format!("the library root {}: {e}", root.display())))?,
         None => task_dir.clone(),
     };
     let plan_dir = match &options.plan_dir {
-        Some(dir) => absolute_dir(dir).map_err(|e| unreadable(format!("the output directory {}: {e}", dir.display())))?,
+        Some(dir) => absolute_dir(dir)
+            .map_err(|e| unreadable(format!("the output directory {}: {e}", dir.display())))?,
         None => task_dir.clone(),
     };
     let paths = PathPolicy {
@@ -123,8 +132,15 @@ fn absolute_dir(dir: &Path) -> std::io::Result<PathBuf> {
     let mut existing = absolute.as_path();
     let mut rest = Vec::new();
     while !existing.exists() {
-        rest.push(existing.file_name().map(|n| n.to_owned()).unwrap_or_default());
-        existing = existing.parent().ok_or_else(|| std::io::Error::other("no existing parent"))?;
+        rest.push(
+            existing
+                .file_name()
+                .map(|n| n.to_owned())
+                .unwrap_or_default(),
+        );
+        existing = existing
+            .parent()
+            .ok_or_else(|| std::io::Error::other("no existing parent"))?;
     }
     let mut result = existing.canonicalize()?;
     for part in rest.into_iter().rev() {

@@ -39,7 +39,9 @@ impl PathPolicy {
                 format!("`{role}` is an empty path"),
             )
             .label("empty")
-            .help("write a path relative to the task file, e.g. `assets/objects/bowl/generated.obj`"));
+            .help(
+                "write a path relative to the task file, e.g. `assets/objects/bowl/generated.obj`",
+            ));
         }
         let as_path = Path::new(written);
         if as_path.is_absolute() && !self.allow_outside_root {
@@ -56,8 +58,13 @@ impl PathPolicy {
             Ok(disk) => disk,
             Err(error) => {
                 let (code, what) = match error.kind() {
-                    std::io::ErrorKind::NotFound => ("compiler::file_missing", "does not exist".to_owned()),
-                    _ => ("compiler::file_unreadable", format!("cannot be read: {error}")),
+                    std::io::ErrorKind::NotFound => {
+                        ("compiler::file_missing", "does not exist".to_owned())
+                    }
+                    _ => (
+                        "compiler::file_unreadable",
+                        format!("cannot be read: {error}"),
+                    ),
                 };
                 return Err(Diagnostic::new(
                     code,
@@ -94,7 +101,11 @@ impl PathPolicy {
 }
 
 /// The file's entry in the plan's input list.
-pub fn input_entry(role: &str, file: &ResolvedFile, span: zerobot_spec::Span) -> Result<InputFile, Diagnostic> {
+pub fn input_entry(
+    role: &str,
+    file: &ResolvedFile,
+    span: zerobot_spec::Span,
+) -> Result<InputFile, Diagnostic> {
     let unreadable = |error: std::io::Error| {
         Diagnostic::new(
             "compiler::file_unreadable",
@@ -132,7 +143,11 @@ pub fn normalise(path: &str) -> String {
             Component::Normal(n) => parts.push(n.to_string_lossy().into_owned()),
         }
     }
-    if parts.is_empty() { ".".to_owned() } else { parts.join("/") }
+    if parts.is_empty() {
+        ".".to_owned()
+    } else {
+        parts.join("/")
+    }
 }
 
 /// `to` relative to `from` (both absolute, canonical), with `/` separators.
@@ -141,8 +156,16 @@ pub fn relative_path(from: &Path, to: &Path) -> String {
     let to: Vec<_> = to.components().collect();
     let common = from.iter().zip(&to).take_while(|(a, b)| a == b).count();
     let mut parts: Vec<String> = vec!["..".to_owned(); from.len() - common];
-    parts.extend(to[common..].iter().map(|c| c.as_os_str().to_string_lossy().into_owned()));
-    if parts.is_empty() { ".".to_owned() } else { parts.join("/") }
+    parts.extend(
+        to[common..]
+            .iter()
+            .map(|c| c.as_os_str().to_string_lossy().into_owned()),
+    );
+    if parts.is_empty() {
+        ".".to_owned()
+    } else {
+        parts.join("/")
+    }
 }
 
 #[cfg(test)]
@@ -157,7 +180,13 @@ mod tests {
 
     #[test]
     fn relative_path_climbs_and_descends() {
-        assert_eq!(relative_path(Path::new("/w/build/task"), Path::new("/w/tasks")), "../../tasks");
-        assert_eq!(relative_path(Path::new("/w/tasks"), Path::new("/w/tasks")), ".");
+        assert_eq!(
+            relative_path(Path::new("/w/build/task"), Path::new("/w/tasks")),
+            "../../tasks"
+        );
+        assert_eq!(
+            relative_path(Path::new("/w/tasks"), Path::new("/w/tasks")),
+            "."
+        );
     }
 }

@@ -1,6 +1,9 @@
 //! The zerobot compiler: checks a task file (every problem located, all at once), resolves its
 //! defaults and lowers it into the plan the runtime executes.
 
+// Diagnostics are plain values passed by the error path; boxing them would buy nothing.
+#![allow(clippy::result_large_err)]
+
 pub mod compile;
 pub mod defaults;
 pub mod files;

@@ -149,11 +149,23 @@ pub struct StaticBody {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Shape {
-    Box { half_extents: [f64; 3] },
+    Box {
+        half_extents: [f64; 3],
+    },
     /// A wedge rising along +x, frame at the centre of its bounding box.
-    Ramp { length: f64, width: f64, height: f64 },
-    Cylinder { radius: f64, half_height: f64 },
-    Mesh { path: String, scale: f64 },
+    Ramp {
+        length: f64,
+        width: f64,
+        height: f64,
+    },
+    Cylinder {
+        radius: f64,
+        half_height: f64,
+    },
+    Mesh {
+        path: String,
+        scale: f64,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -1,1 +1,3 @@
-fn main() { print!("{}", zerobot_spec::schema::task_schema_text()); }
+fn main() {
+    print!("{}", zerobot_spec::schema::task_schema_text());
+}

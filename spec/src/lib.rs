@@ -5,6 +5,9 @@
 //! checked against the schema, so that every structural problem (unknown, missing or mistyped
 //! keys, duplicates) is reported at once; only then is it deserialised into [`TaskFile`].
 
+// Diagnostics are plain values passed by the error path; boxing them would buy nothing.
+#![allow(clippy::result_large_err)]
+
 pub mod articulation;
 pub mod baseline;
 pub mod diagnostic;
@@ -24,6 +27,6 @@ pub use baseline::Baseline;
 pub use diagnostic::Diagnostic;
 pub use goal::ContactType;
 
+pub use load::{MAX_TASK_FILE_BYTES, load_task};
 pub use span::{Sp, Span};
 pub use task::{FORMAT_VERSION, TaskFile};
-pub use load::{MAX_TASK_FILE_BYTES, load_task};

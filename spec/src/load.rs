@@ -39,7 +39,10 @@ pub fn decode_task_text(bytes: &[u8]) -> Result<&str, Diagnostic> {
         Err(error) => Err(Diagnostic::new(
             "spec::not_text",
             Span::new(error.valid_up_to(), 0),
-            format!("the task file is not UTF-8 text (invalid byte at offset {})", error.valid_up_to()),
+            format!(
+                "the task file is not UTF-8 text (invalid byte at offset {})",
+                error.valid_up_to()
+            ),
         )
         .label("invalid UTF-8 here")
         .help("save the task file as UTF-8 YAML text")),
@@ -61,9 +64,13 @@ pub fn load_task(source: &str) -> Result<TaskFile, Vec<Diagnostic>> {
     let tree = parse_tree(source).map_err(|d| vec![d])?;
     if matches!(tree.kind, NodeKind::Null) {
         return Err(vec![
-            Diagnostic::new("spec::empty_file", Span::file_start(), "the task file is empty")
-                .label("nothing here")
-                .help("start from one of the files in tasks/, e.g. tasks/slide_bowl.yaml"),
+            Diagnostic::new(
+                "spec::empty_file",
+                Span::file_start(),
+                "the task file is empty",
+            )
+            .label("nothing here")
+            .help("start from one of the files in tasks/, e.g. tasks/slide_bowl.yaml"),
         ]);
     }
     let mut problems = validate(&tree, &task_schema());
@@ -84,7 +91,11 @@ pub fn parse_tree(source: &str) -> Result<Node, Diagnostic> {
         .map_err(|error| from_yaml_error(source, &error, "spec::yaml_syntax"))
 }
 
-fn from_yaml_error(source: &str, error: &serde_saphyr::Error, default_code: &'static str) -> Diagnostic {
+fn from_yaml_error(
+    source: &str,
+    error: &serde_saphyr::Error,
+    default_code: &'static str,
+) -> Diagnostic {
     let span = error
         .location()
         .map(|location| Span::from_location(&location))
@@ -124,7 +135,9 @@ fn from_yaml_error(source: &str, error: &serde_saphyr::Error, default_code: &'st
     } else {
         span
     };
-    Diagnostic::new(code, span, message).label("here").help(help)
+    Diagnostic::new(code, span, message)
+        .label("here")
+        .help(help)
 }
 
 fn next_char_len(source: &str, offset: usize) -> usize {

@@ -108,4 +108,3 @@ pub struct PhysicsSpec {
     #[schemars(range(min = 0, max = 1))]
     pub restitution: Option<Sp<f64>>,
 }
-

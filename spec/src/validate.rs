@@ -103,10 +103,10 @@ impl<'a> Validator<'a> {
             self.check_const(node, constant, place, out);
             return;
         }
-        if let Some(types) = schema.get("type") {
-            if !self.check_type(node, types, schema, place, out) {
-                return;
-            }
+        if let Some(types) = schema.get("type")
+            && !self.check_type(node, types, schema, place, out)
+        {
+            return;
         }
         // Only a schema that describes the node's own shape checks it: a wrapper such as
         // `{allOf: [$ref], description}` has already checked it through its parts.
@@ -167,7 +167,13 @@ impl<'a> Validator<'a> {
         }
     }
 
-    fn check_choice(&self, node: &Node, choices: &[&str], place: &Place, out: &mut Vec<Diagnostic>) {
+    fn check_choice(
+        &self,
+        node: &Node,
+        choices: &[&str],
+        place: &Place,
+        out: &mut Vec<Diagnostic>,
+    ) {
         let listed = choices
             .iter()
             .map(|c| format!("`{c}`"))
@@ -183,7 +189,9 @@ impl<'a> Validator<'a> {
                 )
                 .label("not one of the allowed values");
                 diagnostic = match did_you_mean(word, choices.iter().copied()) {
-                    Some(close) => diagnostic.help(format!("did you mean `{close}`? Allowed: {listed}")),
+                    Some(close) => {
+                        diagnostic.help(format!("did you mean `{close}`? Allowed: {listed}"))
+                    }
                     None => diagnostic.help(format!("allowed values: {listed}")),
                 };
                 out.push(diagnostic);
@@ -192,7 +200,11 @@ impl<'a> Validator<'a> {
                 Diagnostic::new(
                     "spec::wrong_type",
                     node.span,
-                    format!("{} must be one of {listed}, found {}", place.name(), other.describe()),
+                    format!(
+                        "{} must be one of {listed}, found {}",
+                        place.name(),
+                        other.describe()
+                    ),
                 )
                 .label(format!("expected one of {listed}"))
                 .help(format!("write one of {listed}")),
@@ -220,15 +232,17 @@ impl<'a> Validator<'a> {
             Value::Array(ts) => ts.iter().filter_map(Value::as_str).collect(),
             _ => return true,
         };
-        let matches = |t: &str| match (&node.kind, t) {
-            (NodeKind::Null, "null") => true,
-            (NodeKind::Bool(_), "boolean") => true,
-            (NodeKind::Int(_), "integer" | "number") => true,
-            (NodeKind::Float(_), "number") => true,
-            (NodeKind::Str(_), "string") => true,
-            (NodeKind::Seq(_), "array") => true,
-            (NodeKind::Map(_), "object") => true,
-            _ => false,
+        let matches = |t: &str| {
+            matches!(
+                (&node.kind, t),
+                (NodeKind::Null, "null")
+                    | (NodeKind::Bool(_), "boolean")
+                    | (NodeKind::Int(_), "integer" | "number")
+                    | (NodeKind::Float(_), "number")
+                    | (NodeKind::Str(_), "string")
+                    | (NodeKind::Seq(_), "array")
+                    | (NodeKind::Map(_), "object")
+            )
         };
         if allowed.iter().any(|t| matches(t)) {
             return true;
@@ -286,7 +300,11 @@ impl<'a> Validator<'a> {
                     Diagnostic::new(
                         "spec::wrong_type",
                         key.span,
-                        format!("keys of {} must be strings, found {}", place.name(), key.kind.describe()),
+                        format!(
+                            "keys of {} must be strings, found {}",
+                            place.name(),
+                            key.kind.describe()
+                        ),
                     )
                     .label("not a string key")
                     .help("write the key as a plain word, e.g. `name:`"),
@@ -314,7 +332,11 @@ impl<'a> Validator<'a> {
                     let known: Vec<&str> = properties
                         .map(|p| p.keys().map(String::as_str).collect())
                         .unwrap_or_default();
-                    let listed = known.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
+                    let listed = known
+                        .iter()
+                        .map(|k| format!("`{k}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ");
                     let mut diagnostic = Diagnostic::new(
                         "spec::unknown_field",
                         key.span,
@@ -363,15 +385,18 @@ impl<'a> Validator<'a> {
         let direct = property.get("description").and_then(Value::as_str);
         let text = direct.or_else(|| {
             let resolved = self.resolve(property);
-            resolved.get("description").and_then(Value::as_str).or_else(|| {
-                property
-                    .get("allOf")
-                    .and_then(Value::as_array)
-                    .and_then(|a| a.first())
-                    .map(|first| self.resolve(first))
-                    .and_then(|r| r.get("description"))
-                    .and_then(Value::as_str)
-            })
+            resolved
+                .get("description")
+                .and_then(Value::as_str)
+                .or_else(|| {
+                    property
+                        .get("allOf")
+                        .and_then(Value::as_array)
+                        .and_then(|a| a.first())
+                        .map(|first| self.resolve(first))
+                        .and_then(|r| r.get("description"))
+                        .and_then(Value::as_str)
+                })
         });
         let text = text.unwrap_or_default().replace('\n', " ");
         match text.find(". ") {
@@ -409,7 +434,10 @@ impl<'a> Validator<'a> {
                     format!("{} must have {wanted}, found {len}", place.name()),
                 )
                 .label(format!("{len} given"))
-                .help(format!("write {wanted}, e.g. `{}`", example_list(min.or(max).unwrap_or(1)))),
+                .help(format!(
+                    "write {wanted}, e.g. `{}`",
+                    example_list(min.or(max).unwrap_or(1))
+                )),
             );
         }
         if let Some(item_schema) = schema.get("items") {
@@ -439,29 +467,29 @@ impl<'a> Validator<'a> {
         }
         let bound = |key: &str| schema.get(key).and_then(Value::as_f64);
         let mut problem: Option<String> = None;
-        if let Some(low) = bound("exclusiveMinimum") {
-            if value <= low {
-                problem = Some(if low == 0.0 {
-                    "must be greater than 0".to_owned()
-                } else {
-                    format!("must be greater than {low}")
-                });
-            }
+        if let Some(low) = bound("exclusiveMinimum")
+            && value <= low
+        {
+            problem = Some(if low == 0.0 {
+                "must be greater than 0".to_owned()
+            } else {
+                format!("must be greater than {low}")
+            });
         }
-        if let Some(low) = bound("minimum") {
-            if value < low {
-                problem = Some(format!("must be at least {low}"));
-            }
+        if let Some(low) = bound("minimum")
+            && value < low
+        {
+            problem = Some(format!("must be at least {low}"));
         }
-        if let Some(high) = bound("maximum") {
-            if value > high {
-                problem = Some(format!("must be at most {high}"));
-            }
+        if let Some(high) = bound("maximum")
+            && value > high
+        {
+            problem = Some(format!("must be at most {high}"));
         }
-        if let Some(high) = bound("exclusiveMaximum") {
-            if value >= high {
-                problem = Some(format!("must be less than {high}"));
-            }
+        if let Some(high) = bound("exclusiveMaximum")
+            && value >= high
+        {
+            problem = Some(format!("must be less than {high}"));
         }
         let integer_max = match schema.get("format").and_then(Value::as_str) {
             Some("uint32") => Some(u32::MAX as f64),
@@ -469,10 +497,10 @@ impl<'a> Validator<'a> {
             Some("int32") => Some(i32::MAX as f64),
             _ => None,
         };
-        if let Some(high) = integer_max {
-            if value > high {
-                problem = Some(format!("must be at most {high}"));
-            }
+        if let Some(high) = integer_max
+            && value > high
+        {
+            problem = Some(format!("must be at most {high}"));
         }
         if let Some(problem) = problem {
             let shown = match node.kind {

@@ -58,7 +58,9 @@ fn a_hundred_thousand_nested_brackets_hit_the_depth_limit() {
 
 #[test]
 fn an_alias_bomb_hits_the_node_budget() {
-    let mut text = String::from("a: &a [\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\"]\n");
+    let mut text = String::from(
+        "a: &a [\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\"]\n",
+    );
     for level in 1..10u8 {
         let name = (b'a' + level) as char;
         let previous = (b'a' + level - 1) as char;

@@ -2,8 +2,11 @@
 
 #[test]
 fn committed_schema_is_current() {
-    let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../schema/task.schema.json"))
-        .expect("schema/task.schema.json exists");
+    let committed = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../schema/task.schema.json"
+    ))
+    .expect("schema/task.schema.json exists");
     let generated = zerobot_spec::schema::task_schema_text();
     assert!(
         committed == generated,
@@ -16,7 +19,12 @@ fn schema_is_draft07_and_closed() {
     let schema = zerobot_spec::schema::task_schema();
     assert_eq!(schema["$schema"], "http://json-schema.org/draft-07/schema#");
     assert_eq!(schema["additionalProperties"], false);
-    let required: Vec<&str> = schema["required"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    let required: Vec<&str> = schema["required"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
     assert_eq!(required, ["version", "name", "object", "goal", "stages"]);
 }
 

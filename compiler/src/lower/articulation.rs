@@ -9,16 +9,27 @@ use super::pose::pose;
 use crate::inputs::urdf::{UrdfError, check_urdf_meshes, link_names, load_urdf};
 use crate::plan::{ArticulationConfig, JointType};
 
-pub(crate) fn lower_articulation(lowerer: &mut Lowerer, spec: &ArticulationSpec) -> Option<ArticulationConfig> {
-    let world_from_base = pose(lowerer, "`articulation.world_from_base`", &spec.world_from_base);
+pub(crate) fn lower_articulation(
+    lowerer: &mut Lowerer,
+    spec: &ArticulationSpec,
+) -> Option<ArticulationConfig> {
+    let world_from_base = pose(
+        lowerer,
+        "`articulation.world_from_base`",
+        &spec.world_from_base,
+    );
     let file = lowerer.file("articulation.urdf", &spec.urdf)?;
     let robot = match load_urdf(&file.disk) {
         Ok(robot) => robot,
         Err(error) => {
             lowerer.report(
-                Diagnostic::new("compiler::urdf_decode", spec.urdf.span, format!("`articulation.urdf` (`{}`): {error}", file.written))
-                    .label("this URDF")
-                    .help("the URDF must be valid XML with <robot>, <link> and <joint> elements"),
+                Diagnostic::new(
+                    "compiler::urdf_decode",
+                    spec.urdf.span,
+                    format!("`articulation.urdf` (`{}`): {error}", file.written),
+                )
+                .label("this URDF")
+                .help("the URDF must be valid XML with <robot>, <link> and <joint> elements"),
             );
             return None;
         }
@@ -29,16 +40,24 @@ pub(crate) fn lower_articulation(lowerer: &mut Lowerer, spec: &ArticulationSpec)
             _ => "compiler::urdf_missing_mesh",
         };
         lowerer.report(
-            Diagnostic::new(code, spec.urdf.span, format!("`articulation.urdf` (`{}`): {problem}", file.written))
-                .label("in this URDF")
-                .help("mesh filenames in the URDF are relative to the URDF file"),
+            Diagnostic::new(
+                code,
+                spec.urdf.span,
+                format!("`articulation.urdf` (`{}`): {problem}", file.written),
+            )
+            .label("in this URDF")
+            .help("mesh filenames in the URDF are relative to the URDF file"),
         );
     }
     let joint = robot.joints.iter().find(|j| j.name == spec.joint.value);
     let joint_type = match joint {
         None => {
             let names: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
-            let listed = names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ");
+            let listed = names
+                .iter()
+                .map(|n| format!("`{n}`"))
+                .collect::<Vec<_>>()
+                .join(", ");
             let help = match did_you_mean(&spec.joint.value, names.iter().copied()) {
                 Some(close) => format!("did you mean `{close}`? The URDF's joints are {listed}"),
                 None => format!("the URDF's joints are {listed}"),
@@ -47,7 +66,10 @@ pub(crate) fn lower_articulation(lowerer: &mut Lowerer, spec: &ArticulationSpec)
                 Diagnostic::new(
                     "compiler::urdf_joint_missing",
                     spec.joint.span,
-                    format!("the URDF `{}` has no joint `{}`", file.written, spec.joint.value),
+                    format!(
+                        "the URDF `{}` has no joint `{}`",
+                        file.written, spec.joint.value
+                    ),
                 )
                 .label("no such joint")
                 .help(help),
@@ -75,13 +97,23 @@ pub(crate) fn lower_articulation(lowerer: &mut Lowerer, spec: &ArticulationSpec)
     if !links.contains(&spec.tracked_link.value) {
         let help = match did_you_mean(&spec.tracked_link.value, links.iter().map(String::as_str)) {
             Some(close) => format!("did you mean `{close}`?"),
-            None => format!("the URDF's links are {}", links.iter().map(|l| format!("`{l}`")).collect::<Vec<_>>().join(", ")),
+            None => format!(
+                "the URDF's links are {}",
+                links
+                    .iter()
+                    .map(|l| format!("`{l}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
         };
         lowerer.report(
             Diagnostic::new(
                 "compiler::urdf_link_missing",
                 spec.tracked_link.span,
-                format!("the URDF `{}` has no link `{}`", file.written, spec.tracked_link.value),
+                format!(
+                    "the URDF `{}` has no link `{}`",
+                    file.written, spec.tracked_link.value
+                ),
             )
             .label("no such link")
             .help(help),
@@ -115,10 +147,15 @@ pub(crate) fn lower_articulation(lowerer: &mut Lowerer, spec: &ArticulationSpec)
                     Diagnostic::new(
                         "compiler::urdf_joint_limits",
                         spec.joint.span,
-                        format!("joint `{}` has no usable limits in the URDF (lower {}, upper {})", spec.joint.value, limit.lower, limit.upper),
+                        format!(
+                            "joint `{}` has no usable limits in the URDF (lower {}, upper {})",
+                            spec.joint.value, limit.lower, limit.upper
+                        ),
                     )
                     .label("joint without limits")
-                    .help("add `<limit lower=… upper=…>` to the joint, or give `articulation.limits`"),
+                    .help(
+                        "add `<limit lower=… upper=…>` to the joint, or give `articulation.limits`",
+                    ),
                 );
                 return None;
             }

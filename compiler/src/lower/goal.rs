@@ -35,7 +35,11 @@ pub(crate) fn lower_success(
                 .help("give at least one of `position_tolerance`, `rotation_tolerance_deg`, `mean_flow_below`, `com_raised_at_least`, `joint_at_least_deg`, `joint_at_least_m`"),
         );
     }
-    let joint_at_least = match (&success.joint_at_least_deg, &success.joint_at_least_m, joint) {
+    let joint_at_least = match (
+        &success.joint_at_least_deg,
+        &success.joint_at_least_m,
+        joint,
+    ) {
         (Some(deg), Some(m), _) => {
             lowerer.report(
                 Diagnostic::new("compiler::joint_goal_conflict", m.span, "`goal.success` gives both `joint_at_least_deg` and `joint_at_least_m`")
@@ -67,7 +71,10 @@ pub(crate) fn lower_success(
     };
     SuccessConfig {
         position_tolerance: success.position_tolerance.as_ref().map(|v| v.value),
-        rotation_tolerance: success.rotation_tolerance_deg.as_ref().map(|v| v.value.to_radians()),
+        rotation_tolerance: success
+            .rotation_tolerance_deg
+            .as_ref()
+            .map(|v| v.value.to_radians()),
         mean_flow_below: success.mean_flow_below.as_ref().map(|v| v.value),
         com_raised_at_least: success.com_raised_at_least.as_ref().map(|v| v.value),
         joint_at_least,

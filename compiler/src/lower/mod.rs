@@ -76,7 +76,11 @@ pub(crate) fn check_name(lowerer: &mut Lowerer, what: &str, name: &Sp<String>) {
             .value
             .chars()
             .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
-        && name.value.chars().next().is_some_and(|c| c.is_ascii_lowercase());
+        && name
+            .value
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_ascii_lowercase());
     if !valid {
         lowerer.report(
             Diagnostic::new(
@@ -128,7 +132,10 @@ pub(crate) fn check_version(lowerer: &mut Lowerer, task: &TaskFile) {
                 ),
             )
             .label("unknown version")
-            .help(format!("write `version: {}` and check the file against docs/task-format.md", zerobot_spec::FORMAT_VERSION)),
+            .help(format!(
+                "write `version: {}` and check the file against docs/task-format.md",
+                zerobot_spec::FORMAT_VERSION
+            )),
         );
     }
 }

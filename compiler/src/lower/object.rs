@@ -24,7 +24,10 @@ pub(crate) struct LoweredObject {
 
 pub(crate) fn lower_object(lowerer: &mut Lowerer, object: &ObjectSpec) -> LoweredObject {
     check_name(lowerer, "the object name", &object.name);
-    let view = object.view.as_ref().and_then(|view| lower_view(lowerer, view));
+    let view = object
+        .view
+        .as_ref()
+        .and_then(|view| lower_view(lowerer, view));
     let generated = mesh_file(lowerer, "object.mesh.generated", &object.mesh.generated);
     let reference = object
         .mesh
@@ -37,9 +40,15 @@ pub(crate) fn lower_object(lowerer: &mut Lowerer, object: &ObjectSpec) -> Lowere
         view,
         generated,
         reference,
-        mass: physics.map_or(defaults::OBJECT_MASS, |p| Lowerer::or(&p.mass, defaults::OBJECT_MASS)),
-        friction: physics.map_or(defaults::FRICTION, |p| Lowerer::or(&p.friction, defaults::FRICTION)),
-        restitution: physics.map_or(defaults::RESTITUTION, |p| Lowerer::or(&p.restitution, defaults::RESTITUTION)),
+        mass: physics.map_or(defaults::OBJECT_MASS, |p| {
+            Lowerer::or(&p.mass, defaults::OBJECT_MASS)
+        }),
+        friction: physics.map_or(defaults::FRICTION, |p| {
+            Lowerer::or(&p.friction, defaults::FRICTION)
+        }),
+        restitution: physics.map_or(defaults::RESTITUTION, |p| {
+            Lowerer::or(&p.restitution, defaults::RESTITUTION)
+        }),
     }
 }
 
@@ -51,9 +60,13 @@ pub(crate) fn mesh_file(lowerer: &mut Lowerer, role: &str, path: &Sp<String>) ->
         Err(error) => {
             let (code, help) = mesh_error_code(&error);
             lowerer.report(
-                Diagnostic::new(code, path.span, format!("`{role}` (`{}`): {error}", file.written))
-                    .label("this mesh")
-                    .help(help),
+                Diagnostic::new(
+                    code,
+                    path.span,
+                    format!("`{role}` (`{}`): {error}", file.written),
+                )
+                .label("this mesh")
+                .help(help),
             );
             None
         }
@@ -62,7 +75,10 @@ pub(crate) fn mesh_file(lowerer: &mut Lowerer, role: &str, path: &Sp<String>) ->
 
 fn mesh_error_code(error: &MeshError) -> (&'static str, &'static str) {
     match error {
-        MeshError::Io { .. } => ("compiler::file_unreadable", "check that the file exists and can be read"),
+        MeshError::Io { .. } => (
+            "compiler::file_unreadable",
+            "check that the file exists and can be read",
+        ),
         MeshError::TooLarge { .. } | MeshError::TooManyTriangles { .. } => (
             "compiler::mesh_too_large",
             "decimate the mesh (e.g. to under 100k triangles) before using it in simulation",
@@ -75,10 +91,22 @@ fn mesh_error_code(error: &MeshError) -> (&'static str, &'static str) {
             "compiler::mesh_format",
             "export the glTF as a single binary .glb file",
         ),
-        MeshError::Decode { .. } => ("compiler::mesh_decode", "re-export the mesh; the file is damaged or not the format its extension says"),
-        MeshError::NoTriangles => ("compiler::mesh_no_triangles", "export the mesh with its faces (a point cloud is not a mesh)"),
-        MeshError::NonFiniteVertex { .. } => ("compiler::mesh_non_finite", "the exporter wrote NaN or infinite coordinates; re-export or repair the mesh"),
-        MeshError::IndexOutOfRange { .. } => ("compiler::mesh_bad_index", "the faces refer to vertices that do not exist; re-export the mesh"),
+        MeshError::Decode { .. } => (
+            "compiler::mesh_decode",
+            "re-export the mesh; the file is damaged or not the format its extension says",
+        ),
+        MeshError::NoTriangles => (
+            "compiler::mesh_no_triangles",
+            "export the mesh with its faces (a point cloud is not a mesh)",
+        ),
+        MeshError::NonFiniteVertex { .. } => (
+            "compiler::mesh_non_finite",
+            "the exporter wrote NaN or infinite coordinates; re-export or repair the mesh",
+        ),
+        MeshError::IndexOutOfRange { .. } => (
+            "compiler::mesh_bad_index",
+            "the faces refer to vertices that do not exist; re-export the mesh",
+        ),
     }
 }
 
@@ -98,36 +126,63 @@ fn lower_view(lowerer: &mut Lowerer, view: &ViewSpec) -> Option<ViewConfig> {
     let rgb = lowerer.file("object.view.rgb", &view.rgb);
     if let Some(file) = &rgb {
         match load_rgb(&file.disk) {
-            Ok(info) => check_size(lowerer, "object.view.rgb", &view.rgb, (info.width, info.height), intrinsics_spec),
+            Ok(info) => check_size(
+                lowerer,
+                "object.view.rgb",
+                &view.rgb,
+                (info.width, info.height),
+                intrinsics_spec,
+            ),
             Err(error) => report_image(lowerer, "object.view.rgb", &view.rgb, &error),
         }
     }
     let depth_file = lowerer.file("object.view.depth", &view.depth);
-    let depth = depth_file.as_ref().and_then(|file| match load_depth(&file.disk) {
-        Ok(depth) => {
-            check_size(lowerer, "object.view.depth", &view.depth, (depth.width, depth.height), intrinsics_spec);
-            Some(depth)
-        }
-        Err(error) => {
-            report_image(lowerer, "object.view.depth", &view.depth, &error);
-            None
-        }
-    });
+    let depth = depth_file
+        .as_ref()
+        .and_then(|file| match load_depth(&file.disk) {
+            Ok(depth) => {
+                check_size(
+                    lowerer,
+                    "object.view.depth",
+                    &view.depth,
+                    (depth.width, depth.height),
+                    intrinsics_spec,
+                );
+                Some(depth)
+            }
+            Err(error) => {
+                report_image(lowerer, "object.view.depth", &view.depth, &error);
+                None
+            }
+        });
     let mask_file = lowerer.file("object.view.mask", &view.mask);
-    let mask = mask_file.as_ref().and_then(|file| match load_mask(&file.disk) {
-        Ok(mask) => {
-            check_size(lowerer, "object.view.mask", &view.mask, (mask.width, mask.height), intrinsics_spec);
-            Some(mask)
-        }
-        Err(error) => {
-            report_image(lowerer, "object.view.mask", &view.mask, &error);
-            None
-        }
-    });
+    let mask = mask_file
+        .as_ref()
+        .and_then(|file| match load_mask(&file.disk) {
+            Ok(mask) => {
+                check_size(
+                    lowerer,
+                    "object.view.mask",
+                    &view.mask,
+                    (mask.width, mask.height),
+                    intrinsics_spec,
+                );
+                Some(mask)
+            }
+            Err(error) => {
+                report_image(lowerer, "object.view.mask", &view.mask, &error);
+                None
+            }
+        });
     if let (Some(depth), Some(mask)) = (&depth, &mask) {
         let same_size = (depth.width, depth.height) == (mask.width, mask.height);
         let selected = mask.selected_count();
-        let valid = depth.data.iter().zip(&mask.data).filter(|(d, m)| **m && **d > 0).count();
+        let valid = depth
+            .data
+            .iter()
+            .zip(&mask.data)
+            .filter(|(d, m)| **m && **d > 0)
+            .count();
         if same_size && (depth.width, depth.height) == expected && valid == 0 {
             let (message, help) = if selected == 0 {
                 (
@@ -136,7 +191,9 @@ fn lower_view(lowerer: &mut Lowerer, view: &ViewSpec) -> Option<ViewConfig> {
                 )
             } else {
                 (
-                    format!("`object.view.mask` selects {selected} pixels, but none has a valid depth (all are 0)"),
+                    format!(
+                        "`object.view.mask` selects {selected} pixels, but none has a valid depth (all are 0)"
+                    ),
                     "the object must be seen by the depth camera: check that mask and depth come from the same view",
                 )
             };
@@ -159,9 +216,11 @@ fn lower_view(lowerer: &mut Lowerer, view: &ViewSpec) -> Option<ViewConfig> {
 
 fn camera_pose(lowerer: &mut Lowerer, camera: &Sp<CameraSpec>) -> Option<Pose> {
     match (&camera.world_from_camera, &camera.look_at) {
-        (Some(world_from_camera), None) => {
-            pose(lowerer, "`object.view.camera.world_from_camera`", world_from_camera)
-        }
+        (Some(world_from_camera), None) => pose(
+            lowerer,
+            "`object.view.camera.world_from_camera`",
+            world_from_camera,
+        ),
         (None, Some(look)) => {
             let up = look.up.as_ref().map_or([0.0, 0.0, 1.0], |u| u.value);
             match look_at(look.eye.value, look.target.value, up) {
@@ -236,11 +295,18 @@ fn check_size(
 
 fn report_image(lowerer: &mut Lowerer, role: &str, path: &Sp<String>, error: &ImageError) {
     let (code, help) = match error {
-        ImageError::Io { .. } => ("compiler::file_unreadable", "check that the file exists and can be read"),
-        ImageError::TooLarge { .. } | ImageError::DimensionsTooLarge { .. } => {
-            ("compiler::image_too_large", "views are camera images; 320×240 to 1280×720 is typical")
-        }
-        ImageError::Decode { .. } => ("compiler::image_decode", "images must be PNG files; re-export this one"),
+        ImageError::Io { .. } => (
+            "compiler::file_unreadable",
+            "check that the file exists and can be read",
+        ),
+        ImageError::TooLarge { .. } | ImageError::DimensionsTooLarge { .. } => (
+            "compiler::image_too_large",
+            "views are camera images; 320×240 to 1280×720 is typical",
+        ),
+        ImageError::Decode { .. } => (
+            "compiler::image_decode",
+            "images must be PNG files; re-export this one",
+        ),
         ImageError::DepthNot16Bit { .. } => (
             "compiler::depth_not_16bit",
             "save depth as a single-channel 16-bit PNG (millimetres, or set `depth_scale`)",

@@ -5,11 +5,17 @@ use zerobot_spec::pose::PoseSpec;
 use zerobot_spec::{Diagnostic, Sp};
 
 use super::Lowerer;
-use crate::math::{QUATERNION_NORM_TOLERANCE, clean_zero, quaternion_from_wxyz, rotation_from_rpy_deg, wxyz};
+use crate::math::{
+    QUATERNION_NORM_TOLERANCE, clean_zero, quaternion_from_wxyz, rotation_from_rpy_deg, wxyz,
+};
 use crate::plan::Pose;
 
 /// The rotation of a pose; `None` after reporting a problem.
-pub(crate) fn rotation(lowerer: &mut Lowerer, what: &str, pose: &PoseSpec) -> Option<UnitQuaternion<f64>> {
+pub(crate) fn rotation(
+    lowerer: &mut Lowerer,
+    what: &str,
+    pose: &PoseSpec,
+) -> Option<UnitQuaternion<f64>> {
     match (&pose.quat_wxyz, &pose.rpy_deg) {
         (Some(quat), Some(rpy)) => {
             lowerer.report(
@@ -31,7 +37,11 @@ pub(crate) fn rotation(lowerer: &mut Lowerer, what: &str, pose: &PoseSpec) -> Op
 }
 
 /// A unit quaternion written as `[w, x, y, z]`, refusing zero and non-unit ones.
-pub(crate) fn quaternion(lowerer: &mut Lowerer, what: &str, quat: &Sp<[f64; 4]>) -> Option<UnitQuaternion<f64>> {
+pub(crate) fn quaternion(
+    lowerer: &mut Lowerer,
+    what: &str,
+    quat: &Sp<[f64; 4]>,
+) -> Option<UnitQuaternion<f64>> {
     let norm = quat.value.iter().map(|c| c * c).sum::<f64>().sqrt();
     if norm < 1e-9 {
         lowerer.report(
@@ -89,7 +99,10 @@ pub(crate) fn positive_entries(lowerer: &mut Lowerer, what: &str, values: &Sp<[f
         Diagnostic::new(
             "compiler::not_positive",
             values.span,
-            format!("{what} must be positive on every axis, but {}", bad.join(", ")),
+            format!(
+                "{what} must be positive on every axis, but {}",
+                bad.join(", ")
+            ),
         )
         .label("zero or negative size")
         .help("sizes are full extents in metres, each greater than 0"),

@@ -10,7 +10,10 @@ use crate::defaults;
 use crate::inputs::urdf::load_urdf;
 use crate::plan::{Aabb, GripperConfig, Pose, Shape, StaticBody};
 
-pub(crate) fn lower_background(lowerer: &mut Lowerer, scene: Option<&SceneSpec>) -> Vec<StaticBody> {
+pub(crate) fn lower_background(
+    lowerer: &mut Lowerer,
+    scene: Option<&SceneSpec>,
+) -> Vec<StaticBody> {
     let Some(bodies) = scene.and_then(|s| s.background.as_ref()) else {
         return vec![StaticBody {
             name: "table".to_owned(),
@@ -24,7 +27,11 @@ pub(crate) fn lower_background(lowerer: &mut Lowerer, scene: Option<&SceneSpec>)
             friction: defaults::FRICTION,
         }];
     };
-    check_unique_names(lowerer, "background body", bodies.value.iter().map(|b| &b.name));
+    check_unique_names(
+        lowerer,
+        "background body",
+        bodies.value.iter().map(|b| &b.name),
+    );
     bodies
         .value
         .iter()
@@ -117,7 +124,10 @@ pub(crate) fn lower_workspace(lowerer: &mut Lowerer, scene: Option<&SceneSpec>) 
     Aabb { min, max }
 }
 
-pub(crate) fn lower_robot(lowerer: &mut Lowerer, robot: Option<&RobotSpec>) -> Option<GripperConfig> {
+pub(crate) fn lower_robot(
+    lowerer: &mut Lowerer,
+    robot: Option<&RobotSpec>,
+) -> Option<GripperConfig> {
     let urdf = match robot.and_then(|r| r.urdf.as_ref()) {
         None => defaults::BUILTIN_GRIPPER.to_owned(),
         Some(path) => {
@@ -139,7 +149,9 @@ pub(crate) fn lower_robot(lowerer: &mut Lowerer, robot: Option<&RobotSpec>) -> O
     };
     Some(GripperConfig {
         urdf,
-        grip_force: robot.map_or(defaults::GRIP_FORCE, |r| Lowerer::or(&r.grip_force, defaults::GRIP_FORCE)),
+        grip_force: robot.map_or(defaults::GRIP_FORCE, |r| {
+            Lowerer::or(&r.grip_force, defaults::GRIP_FORCE)
+        }),
         home,
     })
 }

@@ -21,7 +21,7 @@ pub(crate) fn lower_rates(lowerer: &mut Lowerer, sim: Option<&SimSpec>) -> Rates
     let control_dt = sim.map_or(d::CONTROL_DT, |s| Lowerer::or(&s.control_dt, d::CONTROL_DT));
     let ratio = control_dt / physics_dt;
     let substeps = ratio.round();
-    if (ratio - substeps).abs() > 1e-6 * ratio.max(1.0) || substeps < 1.0 || substeps > 10_000.0 {
+    if (ratio - substeps).abs() > 1e-6 * ratio.max(1.0) || !(1.0..=10_000.0).contains(&substeps) {
         let span = sim
             .and_then(|s| s.control_dt.as_ref().or(s.physics_dt.as_ref()))
             .map(|v| v.span)
@@ -40,16 +40,25 @@ pub(crate) fn lower_rates(lowerer: &mut Lowerer, sim: Option<&SimSpec>) -> Rates
         physics_dt,
         control_dt,
         substeps: substeps.clamp(1.0, 10_000.0) as u32,
-        solver_iterations: sim.map_or(d::SOLVER_ITERATIONS, |s| Lowerer::or(&s.solver_iterations, d::SOLVER_ITERATIONS)),
-        drop_height: sim.map_or(d::DROP_HEIGHT, |s| Lowerer::or(&s.drop_height, d::DROP_HEIGHT)),
+        solver_iterations: sim.map_or(d::SOLVER_ITERATIONS, |s| {
+            Lowerer::or(&s.solver_iterations, d::SOLVER_ITERATIONS)
+        }),
+        drop_height: sim.map_or(d::DROP_HEIGHT, |s| {
+            Lowerer::or(&s.drop_height, d::DROP_HEIGHT)
+        }),
     }
 }
 
-pub(crate) fn lower_reset(lowerer: &mut Lowerer, randomize: Option<&RandomizeSpec>, drop_height: f64) -> ResetConfig {
+pub(crate) fn lower_reset(
+    lowerer: &mut Lowerer,
+    randomize: Option<&RandomizeSpec>,
+    drop_height: f64,
+) -> ResetConfig {
     let position_xy = randomize.and_then(|r| r.position_xy.as_ref());
-    if let Some(extent) = position_xy {
-        if extent.value.iter().any(|v| *v < 0.0) {
-            lowerer.report(
+    if let Some(extent) = position_xy
+        && extent.value.iter().any(|v| *v < 0.0)
+    {
+        lowerer.report(
                 Diagnostic::new(
                     "compiler::not_positive",
                     extent.span,
@@ -58,7 +67,6 @@ pub(crate) fn lower_reset(lowerer: &mut Lowerer, randomize: Option<&RandomizeSpe
                 .label("negative extent")
                 .help("give the full side lengths [x, y] in metres of the square the start is drawn from, e.g. [0.2, 0.2]"),
             );
-        }
     }
     let yaw = randomize.and_then(|r| r.yaw_deg.as_ref());
     if let Some(range) = yaw {
@@ -104,8 +112,12 @@ pub(crate) struct Training {
 }
 
 pub(crate) fn lower_training(lowerer: &mut Lowerer, training: Option<&TrainingSpec>) -> Training {
-    let get_u32 = |f: fn(&TrainingSpec) -> &Option<Sp<u32>>, default| training.map_or(default, |t| Lowerer::or(f(t), default));
-    let get_f64 = |f: fn(&TrainingSpec) -> &Option<Sp<f64>>, default| training.map_or(default, |t| Lowerer::or(f(t), default));
+    let get_u32 = |f: fn(&TrainingSpec) -> &Option<Sp<u32>>, default| {
+        training.map_or(default, |t| Lowerer::or(f(t), default))
+    };
+    let get_f64 = |f: fn(&TrainingSpec) -> &Option<Sp<f64>>, default| {
+        training.map_or(default, |t| Lowerer::or(f(t), default))
+    };
     let seeds = match training.and_then(|t| t.seeds.as_ref()) {
         None => vec![d::SEED],
         Some(seeds) => {
@@ -120,9 +132,13 @@ pub(crate) fn lower_training(lowerer: &mut Lowerer, training: Option<&TrainingSp
             for seed in &seeds.value {
                 if unique.contains(&seed.value) {
                     lowerer.report(
-                        Diagnostic::new("compiler::duplicate_seed", seed.span, format!("seed {} is listed twice", seed.value))
-                            .label("listed again")
-                            .help("each seed trains one run; list each once"),
+                        Diagnostic::new(
+                            "compiler::duplicate_seed",
+                            seed.span,
+                            format!("seed {} is listed twice", seed.value),
+                        )
+                        .label("listed again")
+                        .help("each seed trains one run; list each once"),
                     );
                 } else {
                     unique.push(seed.value);
@@ -136,11 +152,14 @@ pub(crate) fn lower_training(lowerer: &mut Lowerer, training: Option<&TrainingSp
         time_limit_s: get_f64(|t| &t.time_limit_s, d::TIME_LIMIT_S),
         success_threshold: get_f64(|t| &t.success_threshold, d::SUCCESS_THRESHOLD),
         seeds,
-        episode_steps: training.and_then(|t| t.episode_steps.as_ref()).map(|v| v.value),
+        episode_steps: training
+            .and_then(|t| t.episode_steps.as_ref())
+            .map(|v| v.value),
         flow_points: get_u32(|t| &t.flow_points, d::FLOW_POINTS),
         flow_action_scale: get_f64(|t| &t.flow_action_scale, d::FLOW_ACTION_SCALE),
         max_step_translation: get_f64(|t| &t.max_step_translation, d::MAX_STEP_TRANSLATION),
-        max_step_rotation: get_f64(|t| &t.max_step_rotation_deg, d::MAX_STEP_ROTATION_DEG).to_radians(),
+        max_step_rotation: get_f64(|t| &t.max_step_rotation_deg, d::MAX_STEP_ROTATION_DEG)
+            .to_radians(),
         checkpoint_every: get_u32(|t| &t.checkpoint_every, d::CHECKPOINT_EVERY),
         ppo: lower_ppo(lowerer, training.and_then(|t| t.ppo.as_ref())),
         sampler: lower_sampler(training.and_then(|t| t.contact_sampler.as_ref())),
@@ -154,16 +173,24 @@ pub(crate) fn lower_training(lowerer: &mut Lowerer, training: Option<&TrainingSp
 }
 
 fn lower_ppo(lowerer: &mut Lowerer, ppo: Option<&PpoSpec>) -> PpoConfig {
-    let f = |get: fn(&PpoSpec) -> &Option<Sp<f64>>, default| ppo.map_or(default, |p| Lowerer::or(get(p), default));
-    let u = |get: fn(&PpoSpec) -> &Option<Sp<u32>>, default| ppo.map_or(default, |p| Lowerer::or(get(p), default));
+    let f = |get: fn(&PpoSpec) -> &Option<Sp<f64>>, default| {
+        ppo.map_or(default, |p| Lowerer::or(get(p), default))
+    };
+    let u = |get: fn(&PpoSpec) -> &Option<Sp<u32>>, default| {
+        ppo.map_or(default, |p| Lowerer::or(get(p), default))
+    };
     let hidden = match ppo.and_then(|p| p.hidden.as_ref()) {
         None => d::HIDDEN.to_vec(),
         Some(hidden) => {
             if hidden.value.is_empty() || hidden.value.iter().any(|w| w.value == 0) {
                 lowerer.report(
-                    Diagnostic::new("compiler::not_positive", hidden.span, "`training.ppo.hidden` needs at least one layer, each at least 1 wide")
-                        .label("empty layer list or zero width")
-                        .help("e.g. `hidden: [64, 64]`"),
+                    Diagnostic::new(
+                        "compiler::not_positive",
+                        hidden.span,
+                        "`training.ppo.hidden` needs at least one layer, each at least 1 wide",
+                    )
+                    .label("empty layer list or zero width")
+                    .help("e.g. `hidden: [64, 64]`"),
                 );
             }
             hidden.value.iter().map(|w| w.value).collect()
@@ -187,8 +214,12 @@ fn lower_ppo(lowerer: &mut Lowerer, ppo: Option<&PpoSpec>) -> PpoConfig {
 }
 
 fn lower_sampler(sampler: Option<&ContactSamplerSpec>) -> SamplerConfig {
-    let f = |get: fn(&ContactSamplerSpec) -> &Option<Sp<f64>>, default| sampler.map_or(default, |s| Lowerer::or(get(s), default));
-    let u = |get: fn(&ContactSamplerSpec) -> &Option<Sp<u32>>, default| sampler.map_or(default, |s| Lowerer::or(get(s), default));
+    let f = |get: fn(&ContactSamplerSpec) -> &Option<Sp<f64>>, default| {
+        sampler.map_or(default, |s| Lowerer::or(get(s), default))
+    };
+    let u = |get: fn(&ContactSamplerSpec) -> &Option<Sp<u32>>, default| {
+        sampler.map_or(default, |s| Lowerer::or(get(s), default))
+    };
     SamplerConfig {
         candidates: u(|s| &s.candidates, d::CANDIDATES),
         uniform_k: f(|s| &s.uniform_k, d::UNIFORM_K),

@@ -36,8 +36,13 @@ pub fn lower_task(input: &LowerInput) -> Result<Plan, Vec<Diagnostic>> {
     let background = lower_background(&mut lowerer, task.scene.as_ref());
     let workspace = lower_workspace(&mut lowerer, task.scene.as_ref());
     let gripper = lower_robot(&mut lowerer, task.robot.as_ref());
-    let articulation = task.articulation.as_ref().map(|a| lower_articulation(&mut lowerer, a));
-    let joint_type = articulation.as_ref().and_then(|a| a.as_ref().map(|a| a.joint_type));
+    let articulation = task
+        .articulation
+        .as_ref()
+        .map(|a| lower_articulation(&mut lowerer, a));
+    let joint_type = articulation
+        .as_ref()
+        .and_then(|a| a.as_ref().map(|a| a.joint_type));
     let goal = lower_goal(&mut lowerer, &task.goal);
     let success = lower_success(&mut lowerer, &task.goal, joint_type);
     let stages = lower_stages(&mut lowerer, &task.stages);
@@ -52,8 +57,15 @@ pub fn lower_task(input: &LowerInput) -> Result<Plan, Vec<Diagnostic>> {
         return Err(problems);
     }
     // Every `None` below was reported above; with no problems they are all present.
-    let missing = |what: &str| vec![Diagnostic::new("compiler::internal", task.name.span, format!("internal error: {what} was not lowered"))];
-    let (Some(generated), Some(gripper), Some(goal)) = (object.generated.clone(), gripper, goal) else {
+    let missing = |what: &str| {
+        vec![Diagnostic::new(
+            "compiler::internal",
+            task.name.span,
+            format!("internal error: {what} was not lowered"),
+        )]
+    };
+    let (Some(generated), Some(gripper), Some(goal)) = (object.generated.clone(), gripper, goal)
+    else {
         return Err(missing("the object mesh, gripper or goal"));
     };
     let articulation = match articulation {
@@ -119,7 +131,9 @@ pub fn lower_task(input: &LowerInput) -> Result<Plan, Vec<Diagnostic>> {
     };
     let method = Variant {
         name: "zerobot".to_owned(),
-        description: "ZeroBot: generated mesh, contact action space, residual actions on the goal flow".to_owned(),
+        description:
+            "ZeroBot: generated mesh, contact action space, residual actions on the goal flow"
+                .to_owned(),
         sim,
         train,
     };
@@ -159,7 +173,11 @@ fn observation_layout(randomised: bool, articulated: bool) -> Vec<ObservationPar
         parts.extend([("goal_position", 3), ("goal_quat_wxyz", 4)]);
     }
     if articulated {
-        parts.extend([("joint_position", 1), ("tracked_link_position", 3), ("tracked_link_quat_wxyz", 4)]);
+        parts.extend([
+            ("joint_position", 1),
+            ("tracked_link_position", 3),
+            ("tracked_link_quat_wxyz", 4),
+        ]);
     }
     parts
         .into_iter()
@@ -170,7 +188,11 @@ fn observation_layout(randomised: bool, articulated: bool) -> Vec<ObservationPar
         .collect()
 }
 
-fn lower_baselines(lowerer: &mut Lowerer, task: &TaskFile, object: &LoweredObject) -> Vec<Baseline> {
+fn lower_baselines(
+    lowerer: &mut Lowerer,
+    task: &TaskFile,
+    object: &LoweredObject,
+) -> Vec<Baseline> {
     let Some(list) = &task.baselines else {
         return Vec::new();
     };
@@ -179,9 +201,13 @@ fn lower_baselines(lowerer: &mut Lowerer, task: &TaskFile, object: &LoweredObjec
         let name = baseline.value.as_str();
         if chosen.contains(&baseline.value) {
             lowerer.report(
-                Diagnostic::new("compiler::duplicate_baseline", baseline.span, format!("baseline `{name}` is listed twice"))
-                    .label("listed again")
-                    .help("list each baseline once"),
+                Diagnostic::new(
+                    "compiler::duplicate_baseline",
+                    baseline.span,
+                    format!("baseline `{name}` is listed twice"),
+                )
+                .label("listed again")
+                .help("list each baseline once"),
             );
             continue;
         }
@@ -217,7 +243,12 @@ fn lower_baselines(lowerer: &mut Lowerer, task: &TaskFile, object: &LoweredObjec
     chosen
 }
 
-fn baseline_variant(method: &Variant, baseline: Baseline, object: &LoweredObject, cem: &CemConfig) -> Variant {
+fn baseline_variant(
+    method: &Variant,
+    baseline: Baseline,
+    object: &LoweredObject,
+    cem: &CemConfig,
+) -> Variant {
     let mut variant = method.clone();
     variant.name = baseline.as_str().to_owned();
     let action = &mut variant.train.action_space;
@@ -234,16 +265,25 @@ fn baseline_variant(method: &Variant, baseline: Baseline, object: &LoweredObject
         ),
         Baseline::OracleMesh => (
             "Oracle: the reference (scanned) mesh",
-            object.reference.clone().map(|path| ObjectMesh::Reference { path }),
+            object
+                .reference
+                .clone()
+                .map(|path| ObjectMesh::Reference { path }),
         ),
         Baseline::Nocontact => {
             cartesian(action);
-            ("NoContAct: Cartesian policy from the home pose, no contact action space", None)
+            (
+                "NoContAct: Cartesian policy from the home pose, no contact action space",
+                None,
+            )
         }
         Baseline::NocontactRew => {
             cartesian(action);
             variant.train.reward.contact_reward_scale = defaults::CONTACT_REWARD_SCALE;
-            ("NoContAct-Rew: Cartesian policy plus a gripper–object contact reward", None)
+            (
+                "NoContAct-Rew: Cartesian policy plus a gripper–object contact reward",
+                None,
+            )
         }
         Baseline::TrajoptRew => {
             cartesian(action);
@@ -251,15 +291,24 @@ fn baseline_variant(method: &Variant, baseline: Baseline, object: &LoweredObject
             variant.train.algorithm = Algorithm::Cem;
             variant.train.ppo = None;
             variant.train.cem = Some(cem.clone());
-            ("TrajOpt-Rew: open-loop CEM with covariance clamping and the contact reward", None)
+            (
+                "TrajOpt-Rew: open-loop CEM with covariance clamping and the contact reward",
+                None,
+            )
         }
         Baseline::CrlOctree => {
             action.contact_selection = ContactSelection::OctreeZoom;
-            ("CRL-Octree: contact location by coarse-to-fine octree zoom", None)
+            (
+                "CRL-Octree: contact location by coarse-to-fine octree zoom",
+                None,
+            )
         }
         Baseline::ZerobotDir => {
             action.residual_on_goal_flow = false;
-            ("ZeroBot-Dir: direct end-effector actions, no residual on the goal flow", None)
+            (
+                "ZeroBot-Dir: direct end-effector actions, no residual on the goal flow",
+                None,
+            )
         }
     };
     variant.description = description.to_owned();
