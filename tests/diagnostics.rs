@@ -73,6 +73,7 @@ impl Library {
                 &format!("assets/microwave/{file}"),
             );
         }
+        copy("robots/franka_hand.urdf", "assets/franka_hand.urdf");
         let write = |to: &str, bytes: &[u8]| std::fs::write(root.join(to), bytes).unwrap();
         write(
             "assets/garbage.ply",
@@ -81,6 +82,10 @@ impl Library {
         write("assets/points.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n");
         write("assets/nan.obj", b"v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n");
         write("assets/mesh.fbx", b"not supported");
+        write(
+            "assets/broken.urdf",
+            b"<robot name=\"x\"><link name=\"a\"></robot>",
+        );
         write("assets/not_a_png.png", b"this is text, not a PNG");
         let empty_mask = image::GrayImage::new(320, 240);
         empty_mask.save(root.join("assets/empty_mask.png")).unwrap();
@@ -357,4 +362,23 @@ case!(
 case!(
     empty_seed_list,
     edit("stages:", "training: {seeds: []}\nstages:")
+);
+case!(
+    undecodable_urdf,
+    edit(
+        "goal:",
+        "articulation:\n  urdf: assets/broken.urdf\n  joint: door_hinge\n  tracked_link: door\n  world_from_base: {position: [0.65, 0.0, 0.14]}\ngoal:"
+    )
+);
+case!(
+    articulation_joint_is_fixed,
+    edit(
+        "goal:",
+        "articulation:\n  urdf: assets/franka_hand.urdf\n  joint: tcp_joint\n  tracked_link: tcp\n  world_from_base: {position: [0.65, 0.0, 0.14]}\ngoal:"
+    )
+);
+case!(joint_goal_in_the_wrong_unit, edit("goal:", "articulation:\n  urdf: assets/microwave/microwave.urdf\n  joint: door_hinge\n  tracked_link: door\n  world_from_base: {position: [0.65, 0.0, 0.14]}\ngoal:").replace("position_tolerance: 0.03", "joint_at_least_m: 0.2"));
+case!(
+    gripper_urdf_missing,
+    edit("goal:", "robot: {urdf: assets/gripper.urdf}\ngoal:")
 );

@@ -84,7 +84,11 @@ pub(crate) fn lower_articulation(
                     Diagnostic::new(
                         "compiler::urdf_joint_type",
                         spec.joint.span,
-                        format!("joint `{}` is {other:?}; only revolute and prismatic joints can be tracked", spec.joint.value),
+                        format!(
+                            "joint `{}` is {}; only revolute and prismatic joints can be tracked",
+                            spec.joint.value,
+                            format!("{other:?}").to_lowercase()
+                        ),
                     )
                     .label("not revolute or prismatic")
                     .help("name the door's or drawer's joint (revolute with limits, or prismatic)"),
