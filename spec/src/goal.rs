@@ -10,10 +10,10 @@ use crate::span::Sp;
 #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GoalSpec {
-    /// The goal relative to the initial pose: `position` is an offset in the world frame, the
-    /// rotation turns the object about its own origin, expressed in the world frame
-    /// (goal = translate(position) · initial · rotation-about-origin). With a randomised initial
-    /// pose the goal moves with it.
+    /// The goal relative to the initial pose, both in the world frame: the goal position is the
+    /// initial position plus `position`; the goal rotation is the rotation applied after the
+    /// initial one, about world axes through the object's origin (R_goal = R_rel · R_initial).
+    /// With a randomised initial pose the goal moves with it.
     pub relative_pose: PoseSpec,
     /// When an episode counts as a success: every criterion given must hold. Give at least one.
     pub success: Sp<SuccessSpec>,

@@ -53,6 +53,26 @@ pub fn link_names(robot: &urdf_rs::Robot) -> Vec<String> {
     robot.links.iter().map(|link| link.name.clone()).collect()
 }
 
+/// The mesh filenames the URDF's links name (visual and collision), in link order, once each.
+pub fn urdf_mesh_files(robot: &urdf_rs::Robot) -> Vec<String> {
+    let mut files: Vec<String> = Vec::new();
+    for link in &robot.links {
+        let geometries = link
+            .visual
+            .iter()
+            .map(|visual| &visual.geometry)
+            .chain(link.collision.iter().map(|collision| &collision.geometry));
+        for geometry in geometries {
+            if let urdf_rs::Geometry::Mesh { filename, .. } = geometry
+                && !files.contains(filename)
+            {
+                files.push(filename.clone());
+            }
+        }
+    }
+    files
+}
+
 /// Every visual and collision mesh that cannot be found next to the URDF, in link order:
 /// [`UrdfError::MissingMesh`] for absent files, [`UrdfError::UnsupportedMeshUri`] for URIs.
 pub fn check_urdf_meshes(robot: &urdf_rs::Robot, urdf_path: &Path) -> Vec<UrdfError> {

@@ -6,7 +6,8 @@ use zerobot_spec::diagnostic::did_you_mean;
 
 use super::Lowerer;
 use super::pose::pose;
-use crate::inputs::urdf::{UrdfError, check_urdf_meshes, link_names, load_urdf};
+use crate::files::normalise;
+use crate::inputs::urdf::{UrdfError, check_urdf_meshes, link_names, load_urdf, urdf_mesh_files};
 use crate::plan::{ArticulationConfig, JointType};
 
 pub(crate) fn lower_articulation(
@@ -48,6 +49,24 @@ pub(crate) fn lower_articulation(
             .label("in this URDF")
             .help("mesh filenames in the URDF are relative to the URDF file"),
         );
+    }
+    // The URDF's meshes are inputs too: hashed into the plan and kept inside the library root.
+    let urdf_dir = std::path::Path::new(&file.written)
+        .parent()
+        .map(|p| p.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mesh_dir = file
+        .disk
+        .parent()
+        .map(std::path::Path::to_path_buf)
+        .unwrap_or_default();
+    for filename in urdf_mesh_files(&robot) {
+        if filename.contains("://") || !mesh_dir.join(&filename).is_file() {
+            continue; // reported by check_urdf_meshes
+        }
+        let written = normalise(&format!("{urdf_dir}/{filename}"));
+        let role = format!("articulation.urdf.mesh:{filename}");
+        lowerer.file(&role, &zerobot_spec::Sp::new(written, spec.urdf.span));
     }
     let joint = robot.joints.iter().find(|j| j.name == spec.joint.value);
     let joint_type = match joint {
