@@ -53,59 +53,53 @@ pub fn link_names(robot: &urdf_rs::Robot) -> Vec<String> {
     robot.links.iter().map(|link| link.name.clone()).collect()
 }
 
-/// The mesh filenames the URDF's links name (visual and collision), in link order, once each.
-pub fn urdf_mesh_files(robot: &urdf_rs::Robot) -> Vec<String> {
-    let mut files: Vec<String> = Vec::new();
-    for link in &robot.links {
+/// Every (link name, mesh filename) the URDF's visuals and collisions name, in link order.
+fn mesh_references(robot: &urdf_rs::Robot) -> impl Iterator<Item = (&str, &String)> {
+    robot.links.iter().flat_map(|link| {
         let geometries = link
             .visual
             .iter()
             .map(|visual| &visual.geometry)
             .chain(link.collision.iter().map(|collision| &collision.geometry));
-        for geometry in geometries {
-            if let urdf_rs::Geometry::Mesh { filename, .. } = geometry
-                && !files.contains(filename)
-            {
-                files.push(filename.clone());
-            }
+        geometries.filter_map(move |geometry| match geometry {
+            urdf_rs::Geometry::Mesh { filename, .. } => Some((link.name.as_str(), filename)),
+            _ => None,
+        })
+    })
+}
+
+/// The mesh filenames the URDF's links name (visual and collision), in link order, once each.
+pub fn urdf_mesh_files(robot: &urdf_rs::Robot) -> Vec<String> {
+    let mut files: Vec<String> = Vec::new();
+    for (_, filename) in mesh_references(robot) {
+        if !files.contains(filename) {
+            files.push(filename.clone());
         }
     }
     files
 }
 
-/// Every visual and collision mesh that cannot be found next to the URDF, in link order:
-/// [`UrdfError::MissingMesh`] for absent files, [`UrdfError::UnsupportedMeshUri`] for URIs.
 pub fn check_urdf_meshes(robot: &urdf_rs::Robot, urdf_path: &Path) -> Vec<UrdfError> {
     let urdf_dir = urdf_path.parent().unwrap_or_else(|| Path::new(""));
     let mut problems = Vec::new();
-    for link in &robot.links {
-        let geometries = link
-            .visual
-            .iter()
-            .map(|visual| &visual.geometry)
-            .chain(link.collision.iter().map(|collision| &collision.geometry));
-        for geometry in geometries {
-            let urdf_rs::Geometry::Mesh { filename, .. } = geometry else {
-                continue;
-            };
-            let problem = if filename.contains("://") {
-                Some(UrdfError::UnsupportedMeshUri {
-                    link: link.name.clone(),
-                    filename: filename.clone(),
-                })
-            } else if !urdf_dir.join(filename).is_file() {
-                Some(UrdfError::MissingMesh {
-                    link: link.name.clone(),
-                    filename: filename.clone(),
-                })
-            } else {
-                None
-            };
-            if let Some(problem) = problem
-                && !problems.contains(&problem)
-            {
-                problems.push(problem);
-            }
+    for (link, filename) in mesh_references(robot) {
+        let problem = if filename.contains("://") {
+            Some(UrdfError::UnsupportedMeshUri {
+                link: link.to_owned(),
+                filename: filename.clone(),
+            })
+        } else if !urdf_dir.join(filename).is_file() {
+            Some(UrdfError::MissingMesh {
+                link: link.to_owned(),
+                filename: filename.clone(),
+            })
+        } else {
+            None
+        };
+        if let Some(problem) = problem
+            && !problems.contains(&problem)
+        {
+            problems.push(problem);
         }
     }
     problems
