@@ -1,4 +1,4 @@
-//! Commands: `validate`, `compile`, `schema`. Exit status: 0 success, 1 problems in the input,
+//! Commands: `validate`, `compile`, `real2sim`, `schema`. Exit status: 0 success, 1 problems in the input,
 //! 2 usage errors (clap).
 
 use std::io::{IsTerminal, Write};
@@ -7,7 +7,10 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use zerobot_compiler::{CompileError, CompileOptions, Compiled, compile_file, write_plan};
+use zerobot_compiler::real2sim::stage::MeshVariantReport;
+use zerobot_compiler::{
+    CompileError, CompileOptions, Compiled, build_assets, compile_file, write_plan,
+};
 
 use crate::report::{render_text, to_json};
 
@@ -60,6 +63,22 @@ pub enum Command {
         output: Option<PathBuf>,
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
+        /// Skip the real2sim asset stage (the plan's `assets` stay `null`).
+        #[arg(long)]
+        no_assets: bool,
+        #[command(flatten)]
+        path_flags: PathFlags,
+    },
+    /// Run the real2sim stage alone: metric meshes, convex hulls, initial pose, report pictures.
+    Real2sim {
+        /// The task file.
+        task: PathBuf,
+        /// Output directory. Default: build/<task name>.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Print one JSON object per mesh variant instead of a table.
+        #[arg(long)]
+        json: bool,
         #[command(flatten)]
         path_flags: PathFlags,
     },
@@ -78,8 +97,15 @@ pub fn run(cli: Cli) -> ExitCode {
             task,
             output,
             format,
+            no_assets,
             path_flags,
-        } => compile(&task, output.as_deref(), format, &path_flags),
+        } => compile(&task, output.as_deref(), format, !no_assets, &path_flags),
+        Command::Real2sim {
+            task,
+            output,
+            json,
+            path_flags,
+        } => real2sim(&task, output.as_deref(), json, &path_flags),
         Command::Schema => {
             print!("{}", zerobot_spec::schema::task_schema_text());
             ExitCode::SUCCESS
@@ -252,14 +278,9 @@ fn validate(paths: &[PathBuf], format: Format, flags: &PathFlags) -> ExitCode {
     }
 }
 
-fn compile(task: &Path, output: Option<&Path>, format: Format, flags: &PathFlags) -> ExitCode {
-    let root = flags
-        .root
-        .clone()
-        .unwrap_or_else(|| task.parent().map(Path::to_path_buf).unwrap_or_default());
-    // The plan's relative paths depend on where it goes, so the output is known before lowering;
-    // the default `build/<name>` needs the name, so a first pass finds it.
-    let output_dir = match output {
+/// `build/<task file stem>` unless an output directory is given.
+fn output_dir_for(task: &Path, output: Option<&Path>) -> PathBuf {
+    match output {
         Some(dir) => dir.to_path_buf(),
         None => {
             let stem = task
@@ -268,9 +289,41 @@ fn compile(task: &Path, output: Option<&Path>, format: Format, flags: &PathFlags
                 .unwrap_or_else(|| "task".to_owned());
             PathBuf::from("build").join(stem)
         }
+    }
+}
+
+/// Checks, lowers and (with `assets`) builds the real2sim assets of a task. The plan's relative
+/// paths depend on where it goes, so the output directory is known before lowering.
+fn compile_with_assets(
+    task: &Path,
+    output_dir: &Path,
+    assets: bool,
+    flags: &PathFlags,
+) -> Result<(Compiled, Vec<MeshVariantReport>), CompileError> {
+    let root = flags
+        .root
+        .clone()
+        .unwrap_or_else(|| task.parent().map(Path::to_path_buf).unwrap_or_default());
+    let options = options_for(root, flags, Some(output_dir.to_path_buf()));
+    let mut compiled = compile_file(task, &options)?;
+    let reports = if assets {
+        build_assets(&mut compiled, output_dir)?
+    } else {
+        Vec::new()
     };
+    Ok((compiled, reports))
+}
+
+fn compile(
+    task: &Path,
+    output: Option<&Path>,
+    format: Format,
+    assets: bool,
+    flags: &PathFlags,
+) -> ExitCode {
+    let output_dir = output_dir_for(task, output);
     let file = task.display().to_string();
-    let result = compile_file(task, &options_for(root, flags, Some(output_dir.clone())));
+    let result = compile_with_assets(task, &output_dir, assets, flags).map(|(compiled, _)| compiled);
     let compiled = match result {
         Ok(compiled) => compiled,
         Err(error) => {
@@ -319,4 +372,74 @@ fn compile(task: &Path, output: Option<&Path>, format: Format, flags: &PathFlags
             ExitCode::FAILURE
         }
     }
+}
+
+fn real2sim(task: &Path, output: Option<&Path>, json: bool, flags: &PathFlags) -> ExitCode {
+    let output_dir = output_dir_for(task, output);
+    let file = task.display().to_string();
+    let format = if json { Format::Json } else { Format::Text };
+    let (compiled, reports) = match compile_with_assets(task, &output_dir, true, flags) {
+        Ok(done) => done,
+        Err(error) => {
+            let diagnostics = report_failure(&file, &error, format);
+            if json {
+                println!("{}", serde_json::json!({"ok": false, "diagnostics": diagnostics}));
+            }
+            return ExitCode::FAILURE;
+        }
+    };
+    let report_path = output_dir.join("real2sim").join("report.json");
+    let text = serde_json::to_string_pretty(&reports).unwrap_or_default() + "\n";
+    if let Err(error) = std::fs::write(&report_path, text) {
+        eprintln!("error: cannot write {}: {error}", report_path.display());
+        return ExitCode::FAILURE;
+    }
+    if json {
+        for report in &reports {
+            let variant = report.variants.first().cloned().unwrap_or_else(|| "reference".to_owned());
+            let line = serde_json::json!({
+                "variant": variant,
+                "variants": report.variants,
+                "source": report.source,
+                "scale": report.scale,
+                "world_from_object": report.world_from_object,
+                "fitness": report.fitness,
+                "rmse": report.rmse,
+                "runner_up_gap": report.runner_up_gap,
+                "scale_error_rel": report.scale_error_rel,
+                "chamfer_m": report.chamfer_m,
+                "hulls": report.hulls,
+                "cached": report.cached,
+                "seconds": report.seconds,
+            });
+            println!("{line}");
+        }
+    } else {
+        println!(
+            "{:<30} {:>8} {:>8} {:>8} {:>6} {:>9} {:>11} {:>6} {:>9}",
+            "SOURCE", "SCALE", "FITNESS", "RMSE mm", "GAP", "SIZE ERR", "CHAMFER mm", "HULLS", "TIME"
+        );
+        for r in &reports {
+            let opt = |v: Option<f64>, k: f64| v.map_or("-".to_owned(), |x| format!("{:.2}", x * k));
+            println!(
+                "{:<30} {:>8.4} {:>8.3} {:>8.2} {:>6} {:>8}% {:>11} {:>6} {:>7.0}ms{}",
+                r.source,
+                r.scale,
+                r.fitness,
+                r.rmse * 1e3,
+                opt(r.runner_up_gap, 1.0),
+                opt(r.scale_error_rel, 100.0),
+                opt(r.chamfer_m, 1e3),
+                r.hulls,
+                r.seconds * 1e3,
+                if r.cached { " (cached)" } else { "" }
+            );
+        }
+        println!("report and pictures: {}", output_dir.join("real2sim").display());
+    }
+    if let Err(error) = write_plan(&compiled.plan, &output_dir) {
+        eprintln!("error: cannot write the plan to {}: {error}", output_dir.display());
+        return ExitCode::FAILURE;
+    }
+    ExitCode::SUCCESS
 }

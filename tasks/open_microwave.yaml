@@ -14,7 +14,7 @@ object:
     mask: assets/open_microwave/view/mask.png
     camera:
       intrinsics: {fx: 280, fy: 280, cx: 159.5, cy: 119.5, width: 320, height: 240}
-      look_at: {eye: [0.15, -0.25, 0.45], target: [0.65, 0, 0.14]}
+      look_at: {eye: [-0.05, -0.4, 0.55], target: [0.65, 0, 0.14]}
   mesh:
     # Stand-in for an image-to-3D output (see tasks/assets/README.md).
     generated: assets/objects/microwave/generated.obj

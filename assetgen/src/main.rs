@@ -3,6 +3,7 @@
 //! Usage: `zerobot-assetgen <output-dir>`
 
 mod backgrounds;
+mod library;
 mod mesh;
 mod noise;
 mod objects;
@@ -135,6 +136,7 @@ fn run(root: &Path) -> Result<(), String> {
             scene.task, scene.object, summary.mask_pixels, summary.valid_depth_in_mask
         );
     }
+    library::write_library(root)?;
     write_text(&root.join("README.md"), readme::README)?;
     Ok(())
 }

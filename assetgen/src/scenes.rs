@@ -170,7 +170,7 @@ pub fn all_scenes(shelf: TriMesh) -> Vec<Scene> {
             position: [0.65 - 0.035, 0.0, 0.14],
             roll_deg: 0.0,
             yaw_deg: 0.0,
-            eye: [0.15, -0.25, 0.45],
+            eye: [-0.05, -0.40, 0.55],
             target: [0.65, 0.0, 0.14],
             backgrounds: vec![],
         },

@@ -8,6 +8,7 @@ use crate::files::{PathPolicy, relative_path};
 use crate::lower::lower_task;
 use crate::lower::variants::LowerInput;
 use crate::plan::Plan;
+use crate::real2sim::stage::{MeshVariantReport, StageInput, run_stage};
 
 #[derive(Debug, Clone, Default)]
 pub struct CompileOptions {
@@ -19,11 +20,34 @@ pub struct CompileOptions {
     pub plan_dir: Option<PathBuf>,
 }
 
-/// A compiled task: its plan, and the text it came from.
+/// A compiled task: its plan, the text it came from, and what the asset stage needs.
 #[derive(Debug, Clone)]
 pub struct Compiled {
     pub plan: Plan,
     pub source: String,
+    pub task: zerobot_spec::TaskFile,
+    /// The task file's directory (absolute): plan paths are relative to it.
+    pub task_dir: PathBuf,
+}
+
+/// Runs the real2sim stage into `out_dir` (the plan's directory) and fills the plan's assets.
+pub fn build_assets(compiled: &mut Compiled, out_dir: &Path) -> Result<Vec<MeshVariantReport>, CompileError> {
+    std::fs::create_dir_all(out_dir).map_err(|e| CompileError::Unreadable {
+        path: out_dir.to_owned(),
+        reason: format!("cannot create the output directory: {e}"),
+    })?;
+    let input = StageInput {
+        task: &compiled.task,
+        task_dir: &compiled.task_dir,
+        out_dir,
+    };
+    run_stage(&mut compiled.plan, &input).map_err(|mut diagnostics| {
+        zerobot_spec::diagnostic::sort_diagnostics(&mut diagnostics);
+        CompileError::Invalid {
+            text: compiled.source.clone(),
+            diagnostics,
+        }
+    })
 }
 
 /// Why a task file did not compile.
@@ -116,7 +140,12 @@ pub fn compile_file(path: &Path, options: &CompileOptions) -> Result<Compiled, C
         base_dir: relative_path(&plan_dir, &task_dir),
     };
     let plan = lower_task(&input).map_err(|d| invalid(&source, d))?;
-    Ok(Compiled { plan, source })
+    Ok(Compiled {
+        plan,
+        source,
+        task,
+        task_dir,
+    })
 }
 
 /// The directory's absolute, canonical path; it need not exist yet (its parent must).

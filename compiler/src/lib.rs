@@ -11,6 +11,9 @@ pub mod inputs;
 pub mod lower;
 pub mod math;
 pub mod plan;
+pub mod real2sim;
 
-pub use compile::{CompileError, CompileOptions, Compiled, compile_file, plan_json, write_plan};
+pub use compile::{
+    CompileError, CompileOptions, Compiled, build_assets, compile_file, plan_json, write_plan,
+};
 pub use plan::{PLAN_VERSION, Plan};

@@ -7,8 +7,9 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Bumped whenever a field changes meaning or is removed.
-pub const PLAN_VERSION: u32 = 1;
+/// Bumped whenever a field changes meaning or is removed. Version 2 added `object.assets`, the
+/// real2sim stage's metric mesh, convex hulls and initial pose.
+pub const PLAN_VERSION: u32 = 2;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -97,6 +98,30 @@ pub struct ObjectBody {
     pub restitution: f64,
     /// Collision geometry: a convex decomposition with at most this many hulls.
     pub max_convex_hulls: u32,
+    /// What the real2sim stage built for this variant; `null` in a plan compiled without it
+    /// (`zerobot validate`, or a task without a view).
+    pub assets: Option<ObjectAssets>,
+}
+
+/// The simulation assets of a variant's object, built by real2sim. Paths are relative to the
+/// plan's directory (they live in the build directory, not the task library).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectAssets {
+    /// The metric mesh (OBJ, metres) in the object frame: origin at its bounding-box centre.
+    pub mesh: String,
+    /// Its convex decomposition (JSON, object frame), what the simulator collides with.
+    pub hulls: String,
+    /// The object's initial pose in the world, as the alignment recovered it.
+    pub world_from_object: Pose,
+    /// Scale applied to the source mesh's coordinates to make it metric.
+    pub scale: f64,
+    /// Fraction of the view's cloud points within the inlier distance of the fitted mesh.
+    pub fitness: f64,
+    /// RMS distance of those inliers, metres.
+    pub rmse: f64,
+    /// Content hash of everything the assets were built from (the cache key).
+    pub cache_key: String,
 }
 
 /// Where a variant's object mesh comes from.

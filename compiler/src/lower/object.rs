@@ -28,6 +28,17 @@ pub(crate) fn lower_object(lowerer: &mut Lowerer, object: &ObjectSpec) -> Lowere
         .view
         .as_ref()
         .and_then(|view| lower_view(lowerer, view));
+    if object.view.is_none() {
+        lowerer.report(
+            Diagnostic::new(
+                "compiler::view_required",
+                object.mesh.generated.span,
+                "the generated mesh's scale and frame are unknown, and the task has no `object.view` to recover them from",
+            )
+            .label("scale and pose unknown")
+            .help("add `object.view` (RGB, 16-bit depth, mask, camera): real2sim aligns the mesh to the view's depth cloud"),
+        );
+    }
     let generated = mesh_file(lowerer, "object.mesh.generated", &object.mesh.generated);
     let reference = object
         .mesh

@@ -92,6 +92,7 @@ pub fn lower_task(input: &LowerInput) -> Result<Plan, Vec<Diagnostic>> {
             friction: object.friction,
             restitution: object.restitution,
             max_convex_hulls: defaults::MAX_CONVEX_HULLS,
+            assets: None,
         },
         view: object.view.clone(),
         background,

@@ -1,0 +1,32 @@
+use std::time::Instant;
+use zerobot_compiler::inputs::image::{load_depth, load_mask};
+use zerobot_compiler::inputs::mesh::load_mesh;
+use zerobot_compiler::real2sim::*;
+fn main() {
+    let t = std::env::args().nth(1).unwrap_or("slide_bowl".into());
+    let obj = std::env::args().nth(2).unwrap_or("bowl".into());
+    let compiled = zerobot_compiler::compile_file(std::path::Path::new(&format!("tasks/{t}.yaml")), &Default::default()).unwrap();
+    let view = compiled.plan.variants[0].sim.view.clone().unwrap();
+    let s = Instant::now();
+    let depth = load_depth(std::path::Path::new(&format!("tasks/{}", view.depth))).unwrap();
+    let mask = load_mask(std::path::Path::new(&format!("tasks/{}", view.mask))).unwrap();
+    let cloud = cloud::back_project(&depth, &mask, &view.intrinsics, view.depth_scale, &view.world_from_camera).unwrap();
+    eprintln!("cloud {} pts {:?}", cloud.points.len(), s.elapsed());
+    let mesh = load_mesh(std::path::Path::new(&format!("tasks/assets/objects/{obj}/generated.obj"))).unwrap();
+    let s = Instant::now();
+    let fit = icp::align(&mesh, &cloud, view.world_from_camera.position, &Default::default()).unwrap();
+    eprintln!("icp {:?} scale {}", s.elapsed(), fit.world_from_mesh.scale);
+    let s = Instant::now();
+    let p = poisson::poisson_mesh(&cloud, &Default::default()).unwrap();
+    eprintln!("poisson {:?} {} tris", s.elapsed(), p.triangles.len());
+    let s = Instant::now();
+    let h = decompose::convex_decomposition(&mesh, 16).unwrap();
+    eprintln!("vhacd {:?} {} hulls", s.elapsed(), h.len());
+    let s = Instant::now();
+    let lib = library::load_library(std::path::Path::new("tasks/assets/library")).unwrap();
+    let r = library::rank_by_similarity(&cloud, view.world_from_camera.position, &lib);
+    eprintln!("library {:?} best {}", s.elapsed(), lib[r[0].0].name);
+    let s = Instant::now();
+    let q = metrics::fit_quality(&p, &cloud, 0.01);
+    eprintln!("fit_quality {:?} {:?}", s.elapsed(), q);
+}

@@ -1,0 +1,425 @@
+//! The real2sim stage of `zerobot compile`: for every distinct object mesh of the plan's
+//! variants, a metric mesh in the object frame, its convex decomposition and the object's initial
+//! pose, cached in the build directory by the content hash of everything they come from.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use zerobot_spec::{Diagnostic, Span, TaskFile};
+
+use super::clean::{MeshReport, clean_mesh};
+use super::cloud::{PointCloud, back_project};
+use super::decompose::{convex_decomposition, write_hulls};
+use super::icp::{AlignOptions, align};
+use super::library::{load_library, rank_by_similarity};
+use super::metrics::{bbox, bbox_diagonal, chamfer, fit_quality};
+use super::poisson::{PoissonOptions, poisson_mesh};
+use super::render::render_report;
+use super::transform::Similarity;
+use crate::inputs::image::{load_depth, load_mask};
+use crate::inputs::mesh::{TriMesh, load_mesh};
+use crate::math::{clean_zero, wxyz};
+use crate::plan::{ObjectAssets, ObjectMesh, Plan, Pose, ViewConfig};
+
+/// Bumped when the stage's outputs change for the same inputs (invalidates every cache).
+pub const STAGE_VERSION: u32 = 1;
+/// A fit that explains less of the cloud than this is refused.
+pub const MIN_FITNESS: f64 = 0.8;
+/// Metres: cloud points this close to the fitted surface count as explained.
+pub const INLIER_DISTANCE: f64 = 0.01;
+
+/// Where the stage reads and writes.
+pub struct StageInput<'a> {
+    pub task: &'a TaskFile,
+    /// The task file's directory (plan paths are relative to it).
+    pub task_dir: &'a Path,
+    /// The plan's directory; assets go to `out_dir/real2sim/<cache key>/`.
+    pub out_dir: &'a Path,
+}
+
+/// What the stage found for one mesh source, as `zerobot real2sim --json` prints it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeshVariantReport {
+    /// The variants that simulate this mesh (e.g. `zerobot`, `nocontact`, …).
+    pub variants: Vec<String>,
+    /// `generated`, `reference`, `poisson_from_view` or `nearest_in_library:<name>`.
+    pub source: String,
+    pub scale: f64,
+    pub world_from_object: Pose,
+    pub fitness: f64,
+    pub rmse: f64,
+    /// Best fitness minus the best clearly different fit's: near 0 means ambiguous.
+    pub runner_up_gap: Option<f64>,
+    /// The fitted mesh's size against the reference mesh's, minus 1.
+    pub scale_error_rel: Option<f64>,
+    /// Symmetric Chamfer distance to the reference mesh fitted to the same view, metres.
+    pub chamfer_m: Option<f64>,
+    pub hulls: usize,
+    pub triangles: usize,
+    pub input_mesh: Option<MeshReportJson>,
+    pub mesh: String,
+    pub report_png: String,
+    pub cached: bool,
+    pub seconds: f64,
+}
+
+/// The source mesh's cleaning report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeshReportJson {
+    pub welded_vertices: usize,
+    pub degenerate_triangles: usize,
+    pub boundary_edges: usize,
+    pub boundary_loops: usize,
+    pub non_manifold_edges: usize,
+    pub watertight: bool,
+}
+
+impl From<&MeshReport> for MeshReportJson {
+    fn from(r: &MeshReport) -> Self {
+        Self {
+            welded_vertices: r.welded_vertices,
+            degenerate_triangles: r.degenerate_triangles,
+            boundary_edges: r.boundary_edges,
+            boundary_loops: r.boundary_loops,
+            non_manifold_edges: r.non_manifold_edges,
+            watertight: r.watertight,
+        }
+    }
+}
+
+/// What is cached next to the assets: enough to fill the plan and the report again.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct CachedFit {
+    stage_version: u32,
+    source: String,
+    assets: ObjectAssets,
+    runner_up_gap: Option<f64>,
+    hulls: usize,
+    triangles: usize,
+    input_mesh: Option<MeshReportJson>,
+}
+
+/// Runs the stage and fills `assets` of every variant's object. Problems are located in the
+/// task file (e.g. an empty mask at `object.view.mask`, an unalignable mesh at its path).
+pub fn run_stage(plan: &mut Plan, input: &StageInput) -> Result<Vec<MeshVariantReport>, Vec<Diagnostic>> {
+    let Some(view) = plan.variants.first().and_then(|v| v.sim.view.clone()) else {
+        return Ok(Vec::new());
+    };
+    let base = input.task_dir;
+    let cloud = view_cloud(&view, base, input.task)?;
+    let view_key = view_key(plan, &view);
+    let max_hulls = plan.variants.first().map_or(16, |v| v.sim.object.max_convex_hulls);
+
+    // One fit per distinct mesh source, shared by the variants that use it.
+    let mut sources: Vec<(ObjectMesh, Vec<usize>)> = Vec::new();
+    for (index, variant) in plan.variants.iter().enumerate() {
+        match sources.iter_mut().find(|(mesh, _)| *mesh == variant.sim.object.mesh) {
+            Some((_, users)) => users.push(index),
+            None => sources.push((variant.sim.object.mesh.clone(), vec![index])),
+        }
+    }
+    let mut reports = Vec::new();
+    let mut reference_in_world: Option<TriMesh> = None;
+    let mut problems = Vec::new();
+    // The reference first: the others are compared against it.
+    sources.sort_by_key(|(mesh, _)| !matches!(mesh, ObjectMesh::Reference { .. }));
+    let reference_path = plan.variants.iter().find_map(|v| match &v.sim.object.mesh {
+        ObjectMesh::Reference { path } => Some(path.clone()),
+        _ => None,
+    });
+    if reference_path.is_some() && !sources.iter().any(|(m, _)| matches!(m, ObjectMesh::Reference { .. })) {
+        // No oracle variant, but a reference to compare with: fit it too, without a variant.
+        sources.insert(0, (ObjectMesh::Reference { path: reference_path.clone().unwrap_or_default() }, Vec::new()));
+    }
+    for (mesh, users) in &sources {
+        let started = Instant::now();
+        let fitted = match fit_source(mesh, &cloud, &view, plan, input, &view_key, max_hulls) {
+            Ok(fitted) => fitted,
+            Err(problem) => {
+                problems.push(problem);
+                continue;
+            }
+        };
+        let mesh_in_world = world_mesh(&fitted.metric, &fitted.cached.assets.world_from_object);
+        if matches!(mesh, ObjectMesh::Reference { .. }) {
+            reference_in_world = Some(mesh_in_world.clone());
+        }
+        let (scale_error_rel, chamfer_m) = match (&reference_in_world, mesh) {
+            (Some(reference), _) => (
+                Some(bbox_diagonal(&fitted.metric) / bbox_diagonal(reference) - 1.0),
+                Some(chamfer(&mesh_in_world, reference)),
+            ),
+            _ => (None, None),
+        };
+        let asset_dir = fitted.dir.clone();
+        for &user in users {
+            plan.variants[user].sim.object.assets = Some(fitted.cached.assets.clone());
+        }
+        reports.push(MeshVariantReport {
+            variants: users.iter().map(|&i| plan.variants[i].name.clone()).collect(),
+            source: fitted.cached.source.clone(),
+            scale: fitted.cached.assets.scale,
+            world_from_object: fitted.cached.assets.world_from_object,
+            fitness: fitted.cached.assets.fitness,
+            rmse: fitted.cached.assets.rmse,
+            runner_up_gap: fitted.cached.runner_up_gap,
+            scale_error_rel,
+            chamfer_m,
+            hulls: fitted.cached.hulls,
+            triangles: fitted.cached.triangles,
+            input_mesh: fitted.cached.input_mesh.clone(),
+            mesh: fitted.cached.assets.mesh.clone(),
+            report_png: relative(input.out_dir, &asset_dir.join("report.png")),
+            cached: fitted.from_cache,
+            seconds: started.elapsed().as_secs_f64(),
+        });
+    }
+    if problems.is_empty() { Ok(reports) } else { Err(problems) }
+}
+
+struct Fitted {
+    metric: TriMesh,
+    cached: CachedFit,
+    dir: PathBuf,
+    from_cache: bool,
+}
+
+fn view_cloud(view: &ViewConfig, base: &Path, task: &TaskFile) -> Result<PointCloud, Vec<Diagnostic>> {
+    let spans = task.object.view.as_ref().map(|v| (v.depth.span, v.mask.span));
+    let (depth_span, mask_span) = spans.unwrap_or_default();
+    let depth = load_depth(&base.join(&view.depth)).map_err(|e| {
+        vec![Diagnostic::new("compiler::image_decode", depth_span, format!("`object.view.depth`: {e}")).label("this image")]
+    })?;
+    let mask = load_mask(&base.join(&view.mask)).map_err(|e| {
+        vec![Diagnostic::new("compiler::image_decode", mask_span, format!("`object.view.mask`: {e}")).label("this image")]
+    })?;
+    back_project(&depth, &mask, &view.intrinsics, view.depth_scale, &view.world_from_camera).map_err(|error| {
+        vec![
+            Diagnostic::new("compiler::view_cloud", mask_span, format!("real2sim found no usable object cloud in the view: {error}"))
+                .label("this mask over the depth image")
+                .help("the mask must cover the object where the depth camera saw it; check that mask, depth and intrinsics come from the same view"),
+        ]
+    })
+}
+
+/// Hash of the view: the depth and mask files' hashes and the camera.
+fn view_key(plan: &Plan, view: &ViewConfig) -> String {
+    let mut hasher = blake3::Hasher::new();
+    for input in &plan.inputs {
+        if input.role == "object.view.depth" || input.role == "object.view.mask" {
+            hasher.update(input.blake3.as_bytes());
+        }
+    }
+    hasher.update(serde_json::to_string(view).unwrap_or_default().as_bytes());
+    hasher.finalize().to_hex().to_string()
+}
+
+fn span_of_mesh(task: &TaskFile, mesh: &ObjectMesh) -> Span {
+    match mesh {
+        ObjectMesh::Reference { .. } => task.object.mesh.reference.as_ref().map_or(task.object.mesh.generated.span, |r| r.span),
+        ObjectMesh::Generated { .. } => task.object.mesh.generated.span,
+        ObjectMesh::PoissonFromView | ObjectMesh::NearestInLibrary { .. } => task
+            .baselines
+            .as_ref()
+            .and_then(|list| {
+                let wanted = if matches!(mesh, ObjectMesh::PoissonFromView) { "zb_noprior" } else { "acdc_nn" };
+                list.value.iter().find(|b| b.value.as_str() == wanted).map(|b| b.span)
+            })
+            .unwrap_or(task.object.mesh.generated.span),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn fit_source(
+    mesh: &ObjectMesh,
+    cloud: &PointCloud,
+    view: &ViewConfig,
+    plan: &Plan,
+    input: &StageInput,
+    view_key: &str,
+    max_hulls: u32,
+) -> Result<Fitted, Diagnostic> {
+    let span = span_of_mesh(input.task, mesh);
+    let fail = |code: &'static str, message: String, help: &str| Diagnostic::new(code, span, message).label("this mesh").help(help.to_owned());
+    let source_hash = match mesh {
+        ObjectMesh::Generated { path } | ObjectMesh::Reference { path } => plan
+            .inputs
+            .iter()
+            .find(|i| &i.path == path)
+            .map(|i| i.blake3.clone())
+            .unwrap_or_default(),
+        ObjectMesh::PoissonFromView => "poisson".to_owned(),
+        ObjectMesh::NearestInLibrary { library } => format!("library:{library}:{}", library_hash(&input.task_dir.join(library))),
+    };
+    let key = {
+        let mut hasher = blake3::Hasher::new();
+        hasher.update(format!("zerobot real2sim v{STAGE_VERSION} hulls {max_hulls}\n").as_bytes());
+        hasher.update(serde_json::to_string(mesh).unwrap_or_default().as_bytes());
+        hasher.update(source_hash.as_bytes());
+        hasher.update(view_key.as_bytes());
+        hasher.finalize().to_hex().to_string()
+    };
+    let dir = input.out_dir.join("real2sim").join(&key[..16]);
+    if let Some(hit) = read_cache(&dir, &key) {
+        return Ok(hit);
+    }
+
+    let camera = view.world_from_camera.position;
+    let options = AlignOptions { inlier_distance: INLIER_DISTANCE, ..AlignOptions::default() };
+    let (source, raw, input_report, runner_up_gap, world_from_mesh) = match mesh {
+        ObjectMesh::Generated { path } | ObjectMesh::Reference { path } => {
+            let raw = load_mesh(&input.task_dir.join(path)).map_err(|e| fail("compiler::mesh_decode", format!("`{path}`: {e}"), "re-export the mesh"))?;
+            let (clean, report) = clean_mesh(&raw);
+            let fit = align(&clean, cloud, camera, &options)
+                .map_err(|e| fail("compiler::alignment_failed", format!("the mesh `{path}` could not be aligned to the view: {e}"), "check that the mesh is of the object the mask selects"))?;
+            let source = if matches!(mesh, ObjectMesh::Reference { .. }) { "reference" } else { "generated" };
+            (source.to_owned(), clean, Some(MeshReportJson::from(&report)), Some(fit.runner_up_gap), fit.world_from_mesh)
+        }
+        ObjectMesh::PoissonFromView => {
+            let surface = poisson_mesh(cloud, &PoissonOptions::default())
+                .map_err(|e| fail("compiler::poisson_failed", format!("zb_noprior: Poisson reconstruction of the view's cloud failed: {e}"), "the view's cloud is too small or too flat to close into a surface"))?;
+            ("poisson_from_view".to_owned(), surface, None, None, Similarity::identity())
+        }
+        ObjectMesh::NearestInLibrary { library } => {
+            let meshes = load_library(&input.task_dir.join(library)).map_err(|e| {
+                fail("compiler::library_unreadable", format!("acdc_nn: the mesh library `{library}`: {e}"), "create the library (`cargo run --release -p zerobot-assetgen -- tasks/assets`) or point the task at one")
+            })?;
+            let ranking = rank_by_similarity(cloud, camera, &meshes);
+            let best = ranking.first().and_then(|(i, _)| meshes.get(*i)).ok_or_else(|| fail("compiler::library_unreadable", format!("acdc_nn: the mesh library `{library}` is empty"), "add meshes to the library"))?;
+            let (clean, report) = clean_mesh(&best.mesh);
+            let fit = align(&clean, cloud, camera, &options)
+                .map_err(|e| fail("compiler::alignment_failed", format!("acdc_nn: the library mesh `{}` could not be aligned: {e}", best.name), "check the library"))?;
+            (format!("nearest_in_library:{}", best.name), clean, Some(MeshReportJson::from(&report)), Some(fit.runner_up_gap), fit.world_from_mesh)
+        }
+    };
+
+    // The metric mesh in the object frame: scaled, centred on its bounding box, axes of the fit.
+    let scaled: Vec<[f64; 3]> = raw.vertices.iter().map(|v| v.map(|c| c * world_from_mesh.scale)).collect();
+    let (min, max) = bbox(&TriMesh { vertices: scaled.clone(), triangles: Vec::new() });
+    let centre = [0, 1, 2].map(|i| 0.5 * (min[i] + max[i]));
+    let metric = TriMesh {
+        vertices: scaled.iter().map(|v| [v[0] - centre[0], v[1] - centre[1], v[2] - centre[2]]).collect(),
+        triangles: raw.triangles.clone(),
+    };
+    // world = R·(s·v) + t = R·(v_object + c) + t, so world_from_object = (R, t + R·c).
+    let rigid = Similarity { scale: 1.0, ..world_from_mesh };
+    let world_from_object_sim = rigid.compose(&Similarity {
+        scale: 1.0,
+        rotation: nalgebra::UnitQuaternion::identity(),
+        translation: nalgebra::Vector3::from(centre),
+    });
+    let world_from_object = Pose {
+        position: [world_from_object_sim.translation.x, world_from_object_sim.translation.y, world_from_object_sim.translation.z].map(clean_zero),
+        quat_wxyz: wxyz(&world_from_object_sim.rotation),
+    };
+    let mesh_in_world = world_mesh(&metric, &world_from_object);
+    let (fitness, rmse) = fit_quality(&mesh_in_world, cloud, INLIER_DISTANCE);
+    // The Poisson surface is built from the cloud itself: how well it explains the cloud is its
+    // quality as a baseline, reported, not a failed alignment.
+    if fitness < MIN_FITNESS && !matches!(mesh, ObjectMesh::PoissonFromView) {
+        return Err(fail(
+            "compiler::alignment_failed",
+            format!("the fitted mesh explains only {:.0}% of the view's points (at least {:.0}% needed)", fitness * 100.0, MIN_FITNESS * 100.0),
+            "the mesh does not match the object in the view: check the mesh, the mask and the camera pose",
+        ));
+    }
+    let hulls = convex_decomposition(&metric, max_hulls).map_err(|e| fail("compiler::decomposition_failed", format!("convex decomposition failed: {e}"), "repair the mesh (it must enclose a volume)"))?;
+
+    std::fs::create_dir_all(&dir).map_err(|e| fail("compiler::build_write", format!("cannot create {}: {e}", dir.display()), "check the output directory"))?;
+    let write_error = |e: std::io::Error| fail("compiler::build_write", format!("cannot write into {}: {e}", dir.display()), "check the output directory");
+    write_atomic(&dir.join("mesh.obj"), obj_text(&metric, &source).as_bytes()).map_err(write_error)?;
+    write_hulls(&dir.join("hulls.json"), &hulls).map_err(write_error)?;
+    let picture = render_report(&mesh_in_world, cloud, &view.intrinsics, &view.world_from_camera);
+    let mut png = Vec::new();
+    picture
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| write_error(std::io::Error::other(e.to_string())))?;
+    write_atomic(&dir.join("report.png"), &png).map_err(write_error)?;
+    let cached = CachedFit {
+        stage_version: STAGE_VERSION,
+        source,
+        assets: ObjectAssets {
+            mesh: relative(input.out_dir, &dir.join("mesh.obj")),
+            hulls: relative(input.out_dir, &dir.join("hulls.json")),
+            world_from_object,
+            scale: world_from_mesh.scale,
+            fitness,
+            rmse,
+            cache_key: key.clone(),
+        },
+        runner_up_gap,
+        hulls: hulls.len(),
+        triangles: metric.triangles.len(),
+        input_mesh: input_report,
+    };
+    let json = serde_json::to_string_pretty(&cached).unwrap_or_default();
+    write_atomic(&dir.join("fit.json"), json.as_bytes()).map_err(write_error)?;
+    Ok(Fitted { metric, cached, dir, from_cache: false })
+}
+
+fn read_cache(dir: &Path, key: &str) -> Option<Fitted> {
+    let text = std::fs::read_to_string(dir.join("fit.json")).ok()?;
+    let cached: CachedFit = serde_json::from_str(&text).ok()?;
+    if cached.stage_version != STAGE_VERSION || cached.assets.cache_key != key || !dir.join("hulls.json").is_file() {
+        return None;
+    }
+    let metric = load_mesh(&dir.join("mesh.obj")).ok()?;
+    Some(Fitted { metric, cached, dir: dir.to_path_buf(), from_cache: true })
+}
+
+fn library_hash(dir: &Path) -> String {
+    let mut hasher = blake3::Hasher::new();
+    let mut names: Vec<PathBuf> = std::fs::read_dir(dir).map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect()).unwrap_or_default();
+    names.sort();
+    for path in names {
+        if let Ok(bytes) = std::fs::read(&path) {
+            hasher.update(path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default().as_bytes());
+            hasher.update(blake3::hash(&bytes).as_bytes());
+        }
+    }
+    hasher.finalize().to_hex().to_string()
+}
+
+/// The mesh placed in the world by a rigid pose.
+pub fn world_mesh(mesh: &TriMesh, world_from_object: &Pose) -> TriMesh {
+    let pose = Similarity {
+        scale: 1.0,
+        rotation: crate::math::quaternion_from_wxyz(world_from_object.quat_wxyz),
+        translation: nalgebra::Vector3::from(world_from_object.position),
+    };
+    TriMesh {
+        vertices: mesh.vertices.iter().map(|v| pose.apply(*v)).collect(),
+        triangles: mesh.triangles.clone(),
+    }
+}
+
+fn obj_text(mesh: &TriMesh, source: &str) -> String {
+    let mut text = format!("# zerobot real2sim metric mesh ({source}), metres, object frame at the bounding-box centre\n");
+    for v in &mesh.vertices {
+        text.push_str(&format!("v {:.6} {:.6} {:.6}\n", v[0], v[1], v[2]));
+    }
+    for t in &mesh.triangles {
+        text.push_str(&format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1));
+    }
+    text
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let temporary = path.with_extension(format!("tmp{}", std::process::id()));
+    std::fs::write(&temporary, bytes)?;
+    std::fs::rename(&temporary, path).inspect_err(|_| {
+        let _ = std::fs::remove_file(&temporary);
+    })
+}
+
+fn relative(from_dir: &Path, path: &Path) -> String {
+    match (from_dir.canonicalize(), path.parent().and_then(|p| p.canonicalize().ok())) {
+        (Ok(from), Some(parent)) => {
+            let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let dir = crate::files::relative_path(&from, &parent);
+            if dir == "." { name } else { format!("{dir}/{name}") }
+        }
+        _ => path.display().to_string(),
+    }
+}

@@ -1,0 +1,436 @@
+//! One environment: a world, its episode bookkeeping, and the control step (clamped end-effector
+//! delta on the kinematic palm, interpolated over the physics substeps, finger motors ramped).
+
+use std::sync::Arc;
+
+use rapier3d::math::{Pose, Rotation, Vector};
+use rapier3d::parry::query;
+use rapier3d::prelude::*;
+
+use crate::error::{BuildError, EnvError};
+use crate::gripper::GripperCommand;
+use crate::math::{SplitMix64, clamp_norm, pose_from_plan, pose_is_finite, rotation_from_rotvec};
+use crate::reward::{FlowPoints, Progress, is_success};
+use crate::state::{State, StateLayout, StateValues};
+use crate::world::{ColliderRole, EnvConfig, Scene, World};
+
+/// Physics steps the object is left to settle after its drop, before the episode starts.
+pub const SETTLE_STEPS: u32 = 20;
+/// A teleported gripper closer than this to the object or the background is refused, metres.
+pub const TELEPORT_MARGIN: f32 = 0.002;
+/// Height of the default home pose (palm origin) above the object's origin, metres.
+pub const HOME_HEIGHT: f32 = 0.3;
+
+/// One control step's command: a 6-D end-effector delta and the gripper command.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Action {
+    /// Translation of the tool centre point, world frame, metres; clamped in length to the
+    /// plan's `max_step_translation`.
+    pub translation: [f32; 3],
+    /// Rotation about the tool centre point as an axis-angle vector in the world frame, radians;
+    /// clamped in angle to `max_step_rotation`.
+    pub rotation: [f32; 3],
+    /// Close (`true`) or open the fingers.
+    pub close: bool,
+}
+
+impl Action {
+    pub fn is_finite(&self) -> bool {
+        self.translation
+            .iter()
+            .chain(&self.rotation)
+            .all(|v| v.is_finite())
+    }
+}
+
+/// What every env of a vector env shares: the scene, the state layout, the flow points.
+#[derive(Debug, Clone)]
+pub struct EnvContext {
+    pub scene: Arc<Scene>,
+    pub layout: StateLayout,
+    pub flow: FlowPoints,
+}
+
+impl EnvContext {
+    pub fn new(config: &EnvConfig) -> Result<EnvContext, BuildError> {
+        let scene = Scene::build(config)?;
+        let layout = StateLayout::new(&config.train.observation)?;
+        let flow = FlowPoints::sample(
+            &scene.object_surface,
+            config.train.reward.flow_points as usize,
+        );
+        Ok(EnvContext {
+            scene,
+            layout,
+            flow,
+        })
+    }
+}
+
+/// The per-episode values the physics does not hold.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Episode {
+    pub rng: SplitMix64,
+    pub steps: u32,
+    pub command: GripperCommand,
+    pub world_from_goal: Pose,
+    pub initial_com_height: f32,
+}
+
+/// How one control step of one env ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutcome {
+    pub reward: f32,
+    pub success: bool,
+    /// The episode hit `episode_steps`.
+    pub truncated: bool,
+    /// The state turned NaN or infinite.
+    pub non_finite: bool,
+    /// The object left the workspace.
+    pub left_workspace: bool,
+}
+
+impl StepOutcome {
+    pub fn done(&self) -> bool {
+        self.success || self.truncated || self.non_finite || self.left_workspace
+    }
+}
+
+/// A bit-exact copy of one env: every set of its rapier world (not the pipelines, which hold
+/// only scratch space) and its episode.
+#[derive(Clone)]
+pub struct Snapshot {
+    scene: usize,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    ccd_solver: CCDSolver,
+    episode: Episode,
+}
+
+pub struct Env {
+    pub world: World,
+    pub episode: Episode,
+}
+
+fn scene_id(scene: &Arc<Scene>) -> usize {
+    Arc::as_ptr(scene) as usize
+}
+
+impl Env {
+    /// A fresh env at the start of an episode drawn from `seed`.
+    pub fn new(context: &EnvContext, seed: u64) -> Env {
+        let mut rng = SplitMix64::new(seed);
+        let (world, episode) = Self::start_episode(context, &mut rng);
+        Env { world, episode }
+    }
+
+    /// Starts a new episode with the randomness of `rng` (which it advances).
+    pub fn reset_with(&mut self, context: &EnvContext, mut rng: SplitMix64) {
+        let (world, episode) = Self::start_episode(context, &mut rng);
+        self.world = world;
+        self.episode = episode;
+    }
+
+    /// The world is rebuilt, not edited in place: an episode then depends on its seed only, never
+    /// on contacts or warm-start impulses left over from the one before.
+    fn start_episode(context: &EnvContext, rng: &mut SplitMix64) -> (World, Episode) {
+        let scene = &context.scene;
+        let sim = &scene.config.sim;
+        let reset = &sim.reset;
+        let dx = rng.uniform(-reset.position_xy[0] / 2.0, reset.position_xy[0] / 2.0) as f32;
+        let dy = rng.uniform(-reset.position_xy[1] / 2.0, reset.position_xy[1] / 2.0) as f32;
+        let yaw = rng.uniform(reset.yaw[0], reset.yaw[1]) as f32;
+        let nominal = scene.world_from_object;
+        let world_from_object = if scene.object.is_some() {
+            Pose::from_parts(
+                nominal.translation + Vector::new(dx, dy, reset.drop_height as f32),
+                (Rotation::from_rotation_z(yaw) * nominal.rotation).normalize(),
+            )
+        } else {
+            nominal
+        };
+        let world_from_palm = sim.gripper.home.as_ref().map_or_else(
+            || {
+                Pose::from_parts(
+                    world_from_object.translation + Vector::Z * HOME_HEIGHT,
+                    // Approach axis (+z of the palm) pointing down.
+                    Rotation::from_rotation_x(std::f32::consts::PI),
+                )
+            },
+            pose_from_plan,
+        );
+        let open = scene.gripper.open_value();
+        let mut world = World::build(scene, world_from_object, world_from_palm, open);
+        for _ in 0..SETTLE_STEPS {
+            world.physics.step();
+        }
+        let start = world.object_pose(scene);
+        let goal = &scene.config.train.goal;
+        let relative = pose_from_plan(goal);
+        let world_from_goal = Pose::from_parts(
+            start.translation + relative.translation,
+            (relative.rotation * start.rotation).normalize(),
+        );
+        let episode = Episode {
+            rng: *rng,
+            steps: 0,
+            command: GripperCommand {
+                closed: false,
+                finger_target: open,
+            },
+            world_from_goal,
+            initial_com_height: world.object_com(scene).z,
+        };
+        (world, episode)
+    }
+
+    /// One control step with a finite action (the vector env checks that). Does not reset.
+    pub fn step(&mut self, context: &EnvContext, action: &Action) -> StepOutcome {
+        let scene = &context.scene;
+        let sim = &scene.config.sim;
+        let limits = &scene.config.train.action_space;
+        let gripper = &scene.gripper;
+        let palm_handle = self.world.gripper.palm;
+        let world_from_palm = self
+            .world
+            .physics
+            .bodies
+            .get(palm_handle)
+            .map_or(Pose::IDENTITY, |b| *b.position());
+        let world_from_tcp = world_from_palm * gripper.palm_from_tcp;
+        let translation = clamp_norm(
+            Vector::from_array(action.translation),
+            limits.max_step_translation as f32,
+        );
+        let rotation = rotation_from_rotvec(clamp_norm(
+            Vector::from_array(action.rotation),
+            limits.max_step_rotation as f32,
+        ));
+        let target_tcp = Pose::from_parts(
+            world_from_tcp.translation + translation,
+            (rotation * world_from_tcp.rotation).normalize(),
+        );
+        let tcp_from_palm = gripper.palm_from_tcp.inverse();
+        self.episode.command.closed = action.close;
+        let substeps = sim.substeps.max(1);
+        let dt = sim.physics_dt as f32;
+        for k in 1..=substeps {
+            let alpha = k as f32 / substeps as f32;
+            let tcp = Pose::from_parts(
+                world_from_tcp
+                    .translation
+                    .lerp(target_tcp.translation, alpha),
+                world_from_tcp.rotation.slerp(target_tcp.rotation, alpha),
+            );
+            if let Some(palm) = self.world.physics.bodies.get_mut(palm_handle) {
+                palm.set_next_kinematic_position(tcp * tcp_from_palm);
+            }
+            gripper.advance_fingers(
+                &mut self.world.physics,
+                &self.world.gripper,
+                &mut self.episode.command,
+                dt,
+            );
+            self.world.physics.step();
+        }
+        self.episode.steps += 1;
+        self.outcome(context)
+    }
+
+    fn outcome(&self, context: &EnvContext) -> StepOutcome {
+        let scene = &context.scene;
+        let world_from_object = self.world.object_pose(scene);
+        let finite = pose_is_finite(&world_from_object)
+            && self.body_poses_finite()
+            && self.world.object_com(scene).is_finite();
+        let mut outcome = StepOutcome {
+            reward: 0.0,
+            success: false,
+            truncated: false,
+            non_finite: !finite,
+            left_workspace: false,
+        };
+        if !finite {
+            return outcome;
+        }
+        let workspace = &scene.config.sim.workspace;
+        let p = world_from_object.translation.to_array();
+        outcome.left_workspace = (0..3)
+            .any(|i| f64::from(p[i]) < workspace.min[i] || f64::from(p[i]) > workspace.max[i]);
+        let progress = self.progress(context, world_from_object);
+        outcome.reward = -progress.mean_flow;
+        outcome.success =
+            !outcome.left_workspace && is_success(&scene.config.train.success, &progress);
+        let limit = scene.config.train.episode_steps;
+        outcome.truncated = limit > 0 && self.episode.steps >= limit;
+        outcome
+    }
+
+    fn body_poses_finite(&self) -> bool {
+        self.world
+            .physics
+            .bodies
+            .iter()
+            .all(|(_, b)| pose_is_finite(b.position()) && b.linvel().is_finite())
+    }
+
+    pub fn progress(&self, context: &EnvContext, world_from_object: Pose) -> Progress {
+        let scene = &context.scene;
+        let joint = match (&scene.articulation, &self.world.articulation) {
+            (Some(model), Some(handles)) => Some(model.joint_value(&self.world.physics, handles)),
+            _ => None,
+        };
+        Progress {
+            world_from_object,
+            world_from_goal: self.episode.world_from_goal,
+            mean_flow: context
+                .flow
+                .mean_flow(&world_from_object, &self.episode.world_from_goal),
+            com_raised: self.world.object_com(scene).z - self.episode.initial_com_height,
+            joint,
+        }
+    }
+
+    pub fn state_values(&self, context: &EnvContext) -> StateValues {
+        let scene = &context.scene;
+        let bodies = &self.world.physics.bodies;
+        let translation = |h| bodies.get(h).map_or(Vector::ZERO, |b| b.translation());
+        let (joint, world_from_tracked_link) = match (&scene.articulation, &self.world.articulation)
+        {
+            (Some(model), Some(handles)) => (
+                model.joint_value(&self.world.physics, handles),
+                model.tracked_link_pose(&self.world.physics, handles),
+            ),
+            _ => (0.0, Pose::IDENTITY),
+        };
+        StateValues {
+            world_from_object: self.world.object_pose(scene),
+            left_finger: translation(self.world.gripper.fingers[0]),
+            right_finger: translation(self.world.gripper.fingers[1]),
+            gripper_rotation: bodies
+                .get(self.world.gripper.palm)
+                .map_or(Rotation::IDENTITY, |b| *b.rotation()),
+            closed: self.episode.command.closed,
+            world_from_goal: self.episode.world_from_goal,
+            joint,
+            world_from_tracked_link,
+        }
+    }
+
+    pub fn state(&self, context: &EnvContext) -> State {
+        context.layout.write(&self.state_values(context))
+    }
+
+    /// Puts the gripper's palm at `world_from_palm`, fingers open or closed, at rest, unless it
+    /// would come within [`TELEPORT_MARGIN`] of the object or the background there.
+    pub fn teleport_gripper(
+        &mut self,
+        context: &EnvContext,
+        world_from_palm: Pose,
+        open: bool,
+    ) -> Result<(), EnvError> {
+        if !pose_is_finite(&world_from_palm)
+            || (world_from_palm.rotation.length() - 1.0).abs() > 1e-3
+        {
+            return Err(EnvError::InvalidPose);
+        }
+        let world_from_palm = Pose::from_parts(
+            world_from_palm.translation,
+            world_from_palm.rotation.normalize(),
+        );
+        let gripper = &context.scene.gripper;
+        let q = if open {
+            gripper.open_value()
+        } else {
+            gripper.closed_value()
+        };
+        if let Some(role) = self.first_obstacle_near(context, &world_from_palm, q) {
+            return Err(EnvError::TeleportCollides {
+                what: match role {
+                    ColliderRole::Object | ColliderRole::Articulation => "object",
+                    ColliderRole::Background => "background",
+                    ColliderRole::Gripper => "gripper",
+                },
+            });
+        }
+        gripper.teleport(
+            &mut self.world.physics,
+            &self.world.gripper,
+            world_from_palm,
+            q,
+        );
+        self.episode.command = GripperCommand {
+            closed: !open,
+            finger_target: q,
+        };
+        Ok(())
+    }
+
+    /// The role of the first collider (object first, then the rest) within the margin of the
+    /// gripper at `world_from_palm` with fingers at `q`.
+    pub fn first_obstacle_near(
+        &self,
+        context: &EnvContext,
+        world_from_palm: &Pose,
+        q: f32,
+    ) -> Option<ColliderRole> {
+        let shapes = context.scene.gripper.world_shapes(world_from_palm, q);
+        let mut obstacles = self.world.obstacles.clone();
+        obstacles.sort_by_key(|(_, role)| *role != ColliderRole::Object);
+        obstacles.into_iter().find_map(|(handle, role)| {
+            let collider = self.world.physics.colliders.get(handle)?;
+            let near = shapes.iter().any(|(pose, shape)| {
+                // An unsupported shape pair counts as touching: refusing is the safe side.
+                query::contact(
+                    pose,
+                    shape.as_ref(),
+                    collider.position(),
+                    collider.shape(),
+                    TELEPORT_MARGIN,
+                )
+                .map_or(true, |c| c.is_some())
+            });
+            near.then_some(role)
+        })
+    }
+
+    pub fn snapshot(&self, context: &EnvContext) -> Snapshot {
+        let p = &self.world.physics;
+        Snapshot {
+            scene: scene_id(&context.scene),
+            bodies: p.bodies.clone(),
+            colliders: p.colliders.clone(),
+            impulse_joints: p.impulse_joints.clone(),
+            multibody_joints: p.multibody_joints.clone(),
+            islands: p.islands.clone(),
+            broad_phase: p.broad_phase.clone(),
+            narrow_phase: p.narrow_phase.clone(),
+            ccd_solver: p.ccd_solver.clone(),
+            episode: self.episode,
+        }
+    }
+
+    /// Puts the env back exactly where `snapshot` was taken. The world's handles stay valid: a
+    /// snapshot of the same scene has the same bodies under the same handles.
+    pub fn restore(&mut self, context: &EnvContext, snapshot: &Snapshot) -> Result<(), EnvError> {
+        if snapshot.scene != scene_id(&context.scene) {
+            return Err(EnvError::ForeignSnapshot);
+        }
+        let p = &mut self.world.physics;
+        p.bodies = snapshot.bodies.clone();
+        p.colliders = snapshot.colliders.clone();
+        p.impulse_joints = snapshot.impulse_joints.clone();
+        p.multibody_joints = snapshot.multibody_joints.clone();
+        p.islands = snapshot.islands.clone();
+        p.broad_phase = snapshot.broad_phase.clone();
+        p.narrow_phase = snapshot.narrow_phase.clone();
+        p.ccd_solver = snapshot.ccd_solver.clone();
+        self.episode = snapshot.episode;
+        Ok(())
+    }
+}

@@ -1,0 +1,326 @@
+//! The scene of a variant, built once from the plan ([`Scene`], immutable, shared by every env),
+//! and one rapier world per env built from it ([`World`]).
+//!
+//! # Layout: one world per env
+//!
+//! Measured with `cargo run --release -p zerobot-runtime --example layout` (slide_bowl: bowl hull
+//! on the table box and the gripper at home, 256 envs, one thread, 200 steps, this 2-core machine
+//! while other jobs kept its load near 4, so figures vary ±30 % between runs): one
+//! `PhysicsWorld` per env 23.2 / 31.9 µs per env-step (two runs); 16 worlds of 16 envs spaced
+//! 2 m apart 17.2 / 25.7 µs; one world of all 256 16.4 / 24.9 µs. A shared world saves rapier's
+//! per-step fixed cost (~6 µs: pipeline stages, island and broad-phase bookkeeping), about a
+//! quarter here. It is still one world per env, because everything else the runtime does is per
+//! env: a reset rebuilds one world so that an episode depends on its seed only; snapshot and
+//! restore clone one world's sets bit-exactly (in a shared world they would drag every other
+//! env along); an env that turns NaN cannot disturb another; and rayon spreads whole worlds over
+//! threads with no sharing. rapier's own `parallel` feature stays off: the parallelism is across
+//! envs. If the fixed cost ever dominates, group envs per thread, not per world.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use rapier3d::math::{Pose, Vector};
+use rapier3d::prelude::*;
+use zerobot_compiler::plan::{SimConfig, TrainConfig};
+
+use crate::articulation::{ArticulationHandles, ArticulationModel};
+use crate::error::BuildError;
+use crate::gripper::{GripperHandles, GripperModel};
+use crate::math::{pose_from_plan, vec3_from_f64};
+use crate::shapes::{Mesh, background_shape, clean_convex_hull};
+use zerobot_compiler::real2sim::decompose::read_hulls;
+
+/// Everything a vector env is built from: one variant of a plan, with the directories its paths
+/// are relative to.
+#[derive(Debug, Clone)]
+pub struct EnvConfig {
+    pub sim: SimConfig,
+    pub train: TrainConfig,
+    /// The plan's directory: object asset paths are relative to it.
+    pub plan_dir: PathBuf,
+    /// `plan_dir.join(plan.base_dir)`: task-file paths (background meshes, URDFs) are relative to it.
+    pub base_dir: PathBuf,
+}
+
+impl EnvConfig {
+    /// The variant `variant` of `plan`, whose `plan.json` lies in `plan_dir`.
+    pub fn from_plan(
+        plan: &zerobot_compiler::Plan,
+        plan_dir: &Path,
+        variant: &str,
+    ) -> Result<EnvConfig, BuildError> {
+        let found = plan
+            .variants
+            .iter()
+            .find(|v| v.name == variant)
+            .ok_or_else(|| BuildError::UnknownVariant {
+                name: variant.to_string(),
+                available: plan
+                    .variants
+                    .iter()
+                    .map(|v| v.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })?;
+        Ok(EnvConfig {
+            sim: found.sim.clone(),
+            train: found.train.clone(),
+            plan_dir: plan_dir.to_path_buf(),
+            base_dir: plan_dir.join(&plan.base_dir),
+        })
+    }
+}
+
+/// The free object: a dynamic compound of convex hulls.
+#[derive(Debug, Clone)]
+pub struct ObjectModel {
+    /// Convex pieces in the object frame, each with its share of the mass (by volume).
+    pub pieces: Vec<(SharedShape, f32)>,
+    pub friction: f32,
+    pub restitution: f32,
+}
+
+#[derive(Debug, Clone)]
+pub struct BackgroundModel {
+    pub shape: SharedShape,
+    pub world_from_shape: Pose,
+    pub friction: f32,
+}
+
+/// A variant's scene, built once: shapes are `Arc`s, so every env's world shares them.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub config: EnvConfig,
+    /// `None` when the scene is articulated: the articulation is the object then.
+    pub object: Option<ObjectModel>,
+    /// The object's surface in its frame (flow points are sampled on it). Empty when the plan
+    /// gives no object mesh (an articulation without real2sim assets).
+    pub object_surface: Mesh,
+    /// The object's nominal initial pose (before the reset's randomisation).
+    pub world_from_object: Pose,
+    pub background: Vec<BackgroundModel>,
+    pub gripper: GripperModel,
+    pub articulation: Option<ArticulationModel>,
+    pub integration: IntegrationParameters,
+    pub gravity: Vector,
+}
+
+/// The object's convex pieces: the plan's convex decomposition (`assets.hulls`, read with the
+/// compiler's `read_hulls`) when it names one, else the single convex hull of the metric mesh
+/// (exact for convex objects, a filled-in bowl otherwise). Each piece gets its share of the mass
+/// by volume.
+fn object_pieces(
+    mesh: &Mesh,
+    mesh_path: &Path,
+    hulls_path: Option<&Path>,
+    mass: f32,
+) -> Result<Vec<(SharedShape, f32)>, BuildError> {
+    let hulls = match hulls_path {
+        Some(path) => {
+            let read = read_hulls(path).map_err(|e| BuildError::Mesh {
+                path: path.to_path_buf(),
+                reason: e.to_string(),
+            })?;
+            let mut shapes = Vec::with_capacity(read.len());
+            for hull in &read {
+                let points: Vec<Vector> = hull.vertices.iter().map(|&v| vec3_from_f64(v)).collect();
+                // A sliver piece with no volume carries nothing: skip it, as the mesh path does.
+                if let Some(shape) = clean_convex_hull(&points) {
+                    shapes.push(shape);
+                }
+            }
+            if shapes.is_empty() {
+                return Err(BuildError::DegenerateHull {
+                    path: path.to_path_buf(),
+                });
+            }
+            shapes
+        }
+        None => vec![mesh.convex_hull(mesh_path)?],
+    };
+    let volumes: Vec<f32> = hulls
+        .iter()
+        .map(|h| h.mass_properties(1.0).mass().max(1e-12))
+        .collect();
+    let total: f32 = volumes.iter().sum();
+    Ok(hulls
+        .into_iter()
+        .zip(volumes)
+        .map(|(h, v)| (h, mass * v / total))
+        .collect())
+}
+
+impl Scene {
+    pub fn build(config: &EnvConfig) -> Result<Arc<Scene>, BuildError> {
+        let sim = &config.sim;
+        if !(sim.physics_dt > 0.0 && sim.substeps > 0 && sim.solver_iterations > 0) {
+            return Err(BuildError::Invalid(
+                "physics_dt, substeps and solver_iterations must be positive".into(),
+            ));
+        }
+        let object_body = &sim.object;
+        let mut object_surface = Mesh::default();
+        let mut world_from_object = Pose::IDENTITY;
+        let mut object = None;
+        if let Some(assets) = &object_body.assets {
+            let mesh_path = config.plan_dir.join(&assets.mesh);
+            object_surface = Mesh::load(&mesh_path, 1.0)?;
+            world_from_object = pose_from_plan(&assets.world_from_object);
+            if sim.articulation.is_none() {
+                let hulls_path =
+                    (!assets.hulls.is_empty()).then(|| config.plan_dir.join(&assets.hulls));
+                object = Some(ObjectModel {
+                    pieces: object_pieces(
+                        &object_surface,
+                        &mesh_path,
+                        hulls_path.as_deref(),
+                        object_body.mass as f32,
+                    )?,
+                    friction: object_body.friction as f32,
+                    restitution: object_body.restitution as f32,
+                });
+            }
+        } else if sim.articulation.is_none() {
+            return Err(BuildError::MissingObjectAssets);
+        }
+        let articulation = match &sim.articulation {
+            Some(a) => {
+                let model =
+                    ArticulationModel::load(a, &config.base_dir, object_body.friction as f32)?;
+                world_from_object = model.links[model.root].world_from_link_at_rest;
+                Some(model)
+            }
+            None => None,
+        };
+        let mut background = Vec::with_capacity(sim.background.len());
+        for body in &sim.background {
+            let (shape, body_from_shape) = background_shape(&body.shape, &config.base_dir)?;
+            background.push(BackgroundModel {
+                shape,
+                world_from_shape: pose_from_plan(&body.world_from_body) * body_from_shape,
+                friction: body.friction as f32,
+            });
+        }
+        let gripper = GripperModel::load(&sim.gripper, &config.base_dir)?;
+        let mut integration = IntegrationParameters {
+            dt: sim.physics_dt as f32,
+            ..IntegrationParameters::default()
+        };
+        integration.num_solver_iterations = sim.solver_iterations as usize;
+        // rapier 0.36 keeps a pair's contacts while it moved less than this (default 5 cm, tuned
+        // for metre-sized game objects); a 16 cm bowl then rests on stale points, rocks and
+        // creeps 5 cm in 5 s. 1 mm: 0.3 mm of settling, then asleep.
+        integration.normalized_contact_recycle_distance = 1e-3;
+        // rapier's contacts are springs (default 30 Hz). Against a 70 N finger motor that is
+        // mush: the fingers sank 3 cm into the can and squeezed it out. 120 Hz (with the
+        // fingers' reflected mass, see `gripper::MIN_FINGER_MASS`) leaves ~1 mm.
+        integration.contact_softness.natural_frequency = 120.0;
+        Ok(Arc::new(Scene {
+            config: config.clone(),
+            object,
+            object_surface,
+            world_from_object,
+            background,
+            gripper,
+            articulation,
+            integration,
+            gravity: vec3_from_f64(sim.gravity),
+        }))
+    }
+}
+
+/// What collides with a teleported gripper, by kind (for the refusal's message).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ColliderRole {
+    Object,
+    Background,
+    Articulation,
+    Gripper,
+}
+
+/// One env's rapier world and the handles into it.
+pub struct World {
+    pub physics: PhysicsWorld,
+    pub object: Option<RigidBodyHandle>,
+    pub gripper: GripperHandles,
+    pub articulation: Option<ArticulationHandles>,
+    /// Every non-gripper collider with its role.
+    pub obstacles: Vec<(ColliderHandle, ColliderRole)>,
+}
+
+impl World {
+    /// A world of `scene` with the object at `world_from_object`, the gripper's palm at
+    /// `world_from_palm` with its fingers at `q`.
+    pub fn build(scene: &Scene, world_from_object: Pose, world_from_palm: Pose, q: f32) -> World {
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = scene.gravity;
+        physics.integration_parameters = scene.integration;
+        let mut obstacles = Vec::new();
+        let ground = physics.insert_body(RigidBodyBuilder::fixed());
+        for body in &scene.background {
+            let handle = physics.insert_collider(
+                ColliderBuilder::new(body.shape.clone())
+                    .position(body.world_from_shape)
+                    .friction(body.friction),
+                Some(ground),
+            );
+            obstacles.push((handle, ColliderRole::Background));
+        }
+        let object = scene.object.as_ref().map(|model| {
+            let body = physics.insert_body(RigidBodyBuilder::dynamic().pose(world_from_object));
+            for (shape, mass) in &model.pieces {
+                let handle = physics.insert_collider(
+                    ColliderBuilder::new(shape.clone())
+                        .mass(*mass)
+                        .friction(model.friction)
+                        .restitution(model.restitution),
+                    Some(body),
+                );
+                obstacles.push((handle, ColliderRole::Object));
+            }
+            body
+        });
+        let articulation = scene.articulation.as_ref().map(|model| {
+            let handles = model.insert(&mut physics);
+            for &link in &handles.links {
+                if let Some(body) = physics.bodies.get(link) {
+                    for &c in body.colliders() {
+                        obstacles.push((c, ColliderRole::Articulation));
+                    }
+                }
+            }
+            handles
+        });
+        let gripper = scene.gripper.insert(&mut physics, world_from_palm, q);
+        World {
+            physics,
+            object,
+            gripper,
+            articulation,
+            obstacles,
+        }
+    }
+
+    pub fn object_pose(&self, scene: &Scene) -> Pose {
+        match (&self.object, &scene.articulation, &self.articulation) {
+            (Some(h), _, _) => self
+                .physics
+                .bodies
+                .get(*h)
+                .map_or(Pose::IDENTITY, |b| *b.position()),
+            (None, Some(model), Some(handles)) => model.root_pose(&self.physics, handles),
+            _ => Pose::IDENTITY,
+        }
+    }
+
+    /// World-space centre of mass of the object (of the articulation's root when articulated).
+    pub fn object_com(&self, scene: &Scene) -> Vector {
+        let handle = self.object.or_else(|| {
+            let model = scene.articulation.as_ref()?;
+            self.articulation.as_ref().map(|h| h.links[model.root])
+        });
+        handle
+            .and_then(|h| self.physics.bodies.get(h))
+            .map_or(Vector::ZERO, |b| b.center_of_mass())
+    }
+}
