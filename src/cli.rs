@@ -1,4 +1,5 @@
-//! Commands: `validate`, `compile`, `real2sim`, `schema`. Exit status: 0 success, 1 problems in the input,
+//! Commands: `validate`, `compile`, `real2sim`, `schema`; the runtime's `sim`, `bench sim` and
+//! `render` live in [`crate::commands`]. Exit status: 0 success, 1 problems in the input,
 //! 2 usage errors (clap).
 
 use std::io::{IsTerminal, Write};
@@ -12,6 +13,9 @@ use zerobot_compiler::{
     CompileError, CompileOptions, Compiled, build_assets, compile_file, write_plan,
 };
 
+use crate::commands::bench::BenchSimArgs;
+use crate::commands::render::RenderArgs;
+use crate::commands::sim::SimArgs;
 use crate::report::{render_text, to_json};
 
 #[derive(Debug, Parser)]
@@ -84,6 +88,23 @@ pub enum Command {
     },
     /// Print the task format's JSON Schema (draft-07).
     Schema,
+    /// Compile a task with its assets and run its vector env: a scripted push (or random
+    /// actions) for some control steps; prints episodes, successes, resets, reward, speed.
+    Sim(SimArgs),
+    /// Measure the runtime.
+    Bench {
+        #[command(subcommand)]
+        what: BenchCommand,
+    },
+    /// Draw a task's scene from its camera (object, background, gripper at home, goal ghost)
+    /// into a PNG.
+    Render(RenderArgs),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Physics throughput per task and thread count, random actions.
+    Sim(BenchSimArgs),
 }
 
 pub fn run(cli: Cli) -> ExitCode {
@@ -110,6 +131,11 @@ pub fn run(cli: Cli) -> ExitCode {
             print!("{}", zerobot_spec::schema::task_schema_text());
             ExitCode::SUCCESS
         }
+        Command::Sim(args) => crate::commands::sim::sim(&args),
+        Command::Bench {
+            what: BenchCommand::Sim(args),
+        } => crate::commands::bench::bench_sim(&args),
+        Command::Render(args) => crate::commands::render::render(&args),
     }
 }
 
@@ -173,7 +199,11 @@ fn options_for(root: PathBuf, flags: &PathFlags, plan_dir: Option<PathBuf>) -> C
 }
 
 /// Prints a compile failure; returns the JSON diagnostics for `--format json`.
-fn report_failure(file: &str, error: &CompileError, format: Format) -> Vec<serde_json::Value> {
+pub(crate) fn report_failure(
+    file: &str,
+    error: &CompileError,
+    format: Format,
+) -> Vec<serde_json::Value> {
     match error {
         CompileError::Unreadable { .. } => {
             if format == Format::Text {
@@ -279,7 +309,7 @@ fn validate(paths: &[PathBuf], format: Format, flags: &PathFlags) -> ExitCode {
 }
 
 /// `build/<task file stem>` unless an output directory is given.
-fn output_dir_for(task: &Path, output: Option<&Path>) -> PathBuf {
+pub(crate) fn output_dir_for(task: &Path, output: Option<&Path>) -> PathBuf {
     match output {
         Some(dir) => dir.to_path_buf(),
         None => {
@@ -294,7 +324,7 @@ fn output_dir_for(task: &Path, output: Option<&Path>) -> PathBuf {
 
 /// Checks, lowers and (with `assets`) builds the real2sim assets of a task. The plan's relative
 /// paths depend on where it goes, so the output directory is known before lowering.
-fn compile_with_assets(
+pub(crate) fn compile_with_assets(
     task: &Path,
     output_dir: &Path,
     assets: bool,
@@ -323,7 +353,8 @@ fn compile(
 ) -> ExitCode {
     let output_dir = output_dir_for(task, output);
     let file = task.display().to_string();
-    let result = compile_with_assets(task, &output_dir, assets, flags).map(|(compiled, _)| compiled);
+    let result =
+        compile_with_assets(task, &output_dir, assets, flags).map(|(compiled, _)| compiled);
     let compiled = match result {
         Ok(compiled) => compiled,
         Err(error) => {
@@ -383,7 +414,10 @@ fn real2sim(task: &Path, output: Option<&Path>, json: bool, flags: &PathFlags) -
         Err(error) => {
             let diagnostics = report_failure(&file, &error, format);
             if json {
-                println!("{}", serde_json::json!({"ok": false, "diagnostics": diagnostics}));
+                println!(
+                    "{}",
+                    serde_json::json!({"ok": false, "diagnostics": diagnostics})
+                );
             }
             return ExitCode::FAILURE;
         }
@@ -396,7 +430,11 @@ fn real2sim(task: &Path, output: Option<&Path>, json: bool, flags: &PathFlags) -
     }
     if json {
         for report in &reports {
-            let variant = report.variants.first().cloned().unwrap_or_else(|| "reference".to_owned());
+            let variant = report
+                .variants
+                .first()
+                .cloned()
+                .unwrap_or_else(|| "reference".to_owned());
             let line = serde_json::json!({
                 "variant": variant,
                 "variants": report.variants,
@@ -417,10 +455,19 @@ fn real2sim(task: &Path, output: Option<&Path>, json: bool, flags: &PathFlags) -
     } else {
         println!(
             "{:<30} {:>8} {:>8} {:>8} {:>6} {:>9} {:>11} {:>6} {:>9}",
-            "SOURCE", "SCALE", "FITNESS", "RMSE mm", "GAP", "SIZE ERR", "CHAMFER mm", "HULLS", "TIME"
+            "SOURCE",
+            "SCALE",
+            "FITNESS",
+            "RMSE mm",
+            "GAP",
+            "SIZE ERR",
+            "CHAMFER mm",
+            "HULLS",
+            "TIME"
         );
         for r in &reports {
-            let opt = |v: Option<f64>, k: f64| v.map_or("-".to_owned(), |x| format!("{:.2}", x * k));
+            let opt =
+                |v: Option<f64>, k: f64| v.map_or("-".to_owned(), |x| format!("{:.2}", x * k));
             println!(
                 "{:<30} {:>8.4} {:>8.3} {:>8.2} {:>6} {:>8}% {:>11} {:>6} {:>7.0}ms{}",
                 r.source,
@@ -435,10 +482,16 @@ fn real2sim(task: &Path, output: Option<&Path>, json: bool, flags: &PathFlags) -
                 if r.cached { " (cached)" } else { "" }
             );
         }
-        println!("report and pictures: {}", output_dir.join("real2sim").display());
+        println!(
+            "report and pictures: {}",
+            output_dir.join("real2sim").display()
+        );
     }
     if let Err(error) = write_plan(&compiled.plan, &output_dir) {
-        eprintln!("error: cannot write the plan to {}: {error}", output_dir.display());
+        eprintln!(
+            "error: cannot write the plan to {}: {error}",
+            output_dir.display()
+        );
         return ExitCode::FAILURE;
     }
     ExitCode::SUCCESS

@@ -1,4 +1,5 @@
-//! The `zerobot` command line: a thin front end over the spec and compiler crates.
+//! The `zerobot` command line: a thin front end over the spec, compiler and runtime crates.
 
 pub mod cli;
+pub mod commands;
 pub mod report;

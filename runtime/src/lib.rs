@@ -8,6 +8,7 @@
 //! - [`reward`]: goal flow and the success criteria.
 //! - [`bench`]: simulation throughput.
 //! - [`render`]: ray-cast pictures of a scene from the task's camera.
+//! - [`scripted`]: a scripted pushing policy for smoke runs.
 //!
 //! Frames and units follow the plan: z-up world, metres, seconds, kilograms, radians;
 //! quaternions in state vectors are `[w, x, y, z]`. Poses in this API are rapier's
@@ -21,6 +22,7 @@ pub mod gripper;
 pub mod math;
 pub mod render;
 pub mod reward;
+pub mod scripted;
 pub mod shapes;
 pub mod state;
 pub mod urdf;

@@ -161,7 +161,8 @@ impl Drawing {
             ));
         }
         let gripper = &scene.gripper;
-        for (pose, shape) in gripper.world_shapes(&world_from_home_palm(scene), gripper.open_value())
+        for (pose, shape) in
+            gripper.world_shapes(&world_from_home_palm(scene), gripper.open_value())
         {
             drawing.opaque.push(Item::new(pose, shape, GRIPPER));
         }
@@ -170,11 +171,9 @@ impl Drawing {
             None => {
                 let mesh = scene.object_surface.trimesh(&scene.config.plan_dir)?;
                 let goal = world_from_goal(scene, scene.world_from_object);
-                drawing.opaque.push(Item::new(
-                    scene.world_from_object,
-                    mesh.clone(),
-                    OBJECT,
-                ));
+                drawing
+                    .opaque
+                    .push(Item::new(scene.world_from_object, mesh.clone(), OBJECT));
                 drawing.ghost.push(Item::new(goal, mesh, GHOST));
             }
         }
@@ -202,13 +201,19 @@ impl Drawing {
             .articulation
             .as_ref()
             .map_or([0.0, 0.0], |a| a.limits);
-        let q = scene.config.train.success.joint_at_least.unwrap_or(limits[1]) as f32;
+        let q = scene
+            .config
+            .train
+            .success
+            .joint_at_least
+            .unwrap_or(limits[1]) as f32;
         let motion = match joint.kind {
             JointKind::Revolute => Pose::from_rotation(Rotation::from_rotation_x(q)),
             JointKind::Prismatic => Pose::from_translation(Vector::X * q),
             JointKind::Fixed => Pose::IDENTITY,
         };
-        let (Some(parent), Some(child)) = (model.links.get(joint.parent), model.links.get(joint.child))
+        let (Some(parent), Some(child)) =
+            (model.links.get(joint.parent), model.links.get(joint.child))
         else {
             return;
         };
@@ -278,16 +283,20 @@ impl Drawing {
 }
 
 /// The nearest item `ray` hits before `max_depth`, with the time of impact and the world normal.
-fn nearest_hit<'a>(items: &'a [Item], ray: &Ray, max_depth: f32) -> Option<(f32, Vector, &'a Item)> {
+fn nearest_hit<'a>(
+    items: &'a [Item],
+    ray: &Ray,
+    max_depth: f32,
+) -> Option<(f32, Vector, &'a Item)> {
     let mut best: Option<(f32, Vector, &Item)> = None;
     for item in items {
         let limit = best.map_or(max_depth, |b| b.0);
         if !item.aabb.intersects_local_ray(ray, limit) {
             continue;
         }
-        if let Some(hit) = item
-            .shape
-            .cast_ray_and_get_normal(&item.world_from_shape, ray, limit, true)
+        if let Some(hit) =
+            item.shape
+                .cast_ray_and_get_normal(&item.world_from_shape, ray, limit, true)
             && hit.time_of_impact < limit
         {
             best = Some((hit.time_of_impact, hit.normal, item));
@@ -309,7 +318,9 @@ fn lit(colour: [f32; 3], normal: Vector, ray: &Ray) -> [f32; 3] {
 /// The picture of `scene` from its plan's view; an error when the plan has no view.
 pub fn render_scene(scene: &Scene) -> Result<RgbPicture, BuildError> {
     let view = scene.config.sim.view.as_ref().ok_or_else(|| {
-        BuildError::Invalid("the plan has no view (`sim.view` is null): nothing to render from".into())
+        BuildError::Invalid(
+            "the plan has no view (`sim.view` is null): nothing to render from".into(),
+        )
     })?;
     Ok(Drawing::of_scene(scene)?.render(&Camera::for_picture(view)))
 }

@@ -19,6 +19,10 @@ use crate::real2sim::cloud::PointCloud;
 /// Poisson needs a few dozen oriented samples to have a surface to fit.
 pub const MIN_POINTS: usize = 20;
 
+/// The cloud's largest extent in the solver's frame (measured: at 10 units the crate's solution
+/// is well scaled, about ±0.3 around the surface).
+const SOLVER_EXTENT: f64 = 10.0;
+
 /// Tuning for [`poisson_mesh`]; the defaults suit objects 5–30 cm across seen with 2k–40k points.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PoissonOptions {
@@ -90,7 +94,14 @@ pub fn poisson_mesh(cloud: &PointCloud, options: &PoissonOptions) -> Result<TriM
         });
     }
 
-    let points: Vec<_> = samples.points.iter().map(|&p| p.into()).collect();
+    // The crate's solver is not unit-free (in metres its solution overflows to ~1e36): solve in
+    // a frame where the cloud spans SOLVER_EXTENT units.
+    let solver_scale = SOLVER_EXTENT / extent;
+    let centre: [f64; 3] = std::array::from_fn(|k| 0.5 * (lo[k] + hi[k]));
+    let to_solver = move |p: [f64; 3]| -> [f64; 3] {
+        std::array::from_fn(|k| (p[k] - centre[k]) * solver_scale)
+    };
+    let points: Vec<_> = samples.points.iter().map(|&p| to_solver(p).into()).collect();
     let normals: Vec<_> = samples.normals.iter().map(|&n| n.into()).collect();
     let solve = || {
         PoissonReconstruction::from_points_and_normals(
@@ -107,7 +118,7 @@ pub fn poisson_mesh(cloud: &PointCloud, options: &PoissonOptions) -> Result<TriM
         .map_err(|_| PoissonError::Degenerate {
             reason: "the solver crashed on this cloud".into(),
         })?;
-    let implicit = |p: [f64; 3]| reconstruction.eval(&p.into());
+    let implicit = |p: [f64; 3]| reconstruction.eval(&to_solver(p).into());
 
     let outside_sign = outside_sign(&samples, options.voxel_size, &implicit);
     let grid = Grid::around(lo, hi, options.margin, options.grid_resolution);
@@ -680,30 +691,5 @@ mod tests {
             mesh.triangles.len(),
             start.elapsed()
         );
-    }
-}
-#[cfg(test)]
-mod probe {
-    use super::*;
-    #[test]
-    fn probe_values() {
-        for (unit, screening, dd, md) in [(1.0, 0.0, 6, 6), (1.0, 0.5, 5, 6), (100.0, 0.0, 6, 6), (100.0, 0.5, 5, 6), (1.0, 0.0, 5,6), (1.0, 4.0, 5, 6), (100.0, 4.0, 5, 6)] {
-        let mut cloud = PointCloud::default();
-        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-        for i in 0..8000 {
-            let z = 1.0 - 2.0 * (i as f64 + 0.5) / 8000.0;
-            let r = (1.0 - z * z).sqrt();
-            let a = golden * i as f64;
-            let n = [r * a.cos(), r * a.sin(), z];
-            cloud.points.push([0.05 * n[0], 0.05 * n[1], 0.05 * n[2]]);
-            cloud.normals.push(n);
-        }
-        let s = voxel_subsample(&cloud, 0.003);
-        let points: Vec<_> = s.points.iter().map(|&p| p.map(|x| x * unit).into()).collect();
-        let normals: Vec<_> = s.normals.iter().map(|&n| n.into()).collect();
-        let rec = PoissonReconstruction::from_points_and_normals(&points, &normals, screening, dd, md, 10);
-        let line: Vec<String> = (0..16).map(|k| format!("{:.3e}", rec.eval(&[k as f64 * 0.005 * unit, 0.0, 0.0].into()))).collect();
-        println!("unit {unit} scr {screening} dd {dd} md {md}: {}", line.join(" "));
-        }
     }
 }

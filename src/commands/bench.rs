@@ -1,0 +1,120 @@
+//! `zerobot bench sim`: simulation throughput per task and thread count (random actions, the
+//! runtime's `bench_sim`).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use crate::cli::PathFlags;
+use crate::commands::prepare;
+
+#[derive(Debug, clap::Args)]
+pub struct BenchSimArgs {
+    /// Task files. Default: every tasks/*.yaml.
+    pub tasks: Vec<PathBuf>,
+    /// Thread counts to measure, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    pub threads: Vec<usize>,
+    #[arg(long, default_value_t = 256)]
+    pub envs: usize,
+    /// Control steps of every env per measurement.
+    #[arg(long, default_value_t = 100)]
+    pub steps: usize,
+    /// The plan variant to simulate.
+    #[arg(long, default_value = "zerobot")]
+    pub variant: String,
+    /// One JSON object per line: task, threads, envs, physics_steps_per_s,
+    /// control_steps_per_s, us_per_world_step.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub path_flags: PathFlags,
+}
+
+/// `tasks/*.yaml`, sorted.
+fn default_tasks() -> Result<Vec<PathBuf>, String> {
+    let dir = Path::new("tasks");
+    let entries =
+        std::fs::read_dir(dir).map_err(|e| format!("cannot read {}: {e}", dir.display()))?;
+    let mut tasks: Vec<PathBuf> = entries
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|p| p.is_file() && p.extension().is_some_and(|e| e == "yaml"))
+        .collect();
+    tasks.sort();
+    if tasks.is_empty() {
+        return Err("tasks/ holds no *.yaml task files: name the tasks to bench".into());
+    }
+    Ok(tasks)
+}
+
+pub fn bench_sim(args: &BenchSimArgs) -> ExitCode {
+    if args.envs == 0 || args.steps == 0 || args.threads.contains(&0) {
+        eprintln!("error: --envs, --steps and every --threads value must be at least 1");
+        return ExitCode::from(2);
+    }
+    let tasks = if args.tasks.is_empty() {
+        match default_tasks() {
+            Ok(tasks) => tasks,
+            Err(message) => {
+                eprintln!("error: {message}");
+                return ExitCode::from(2);
+            }
+        }
+    } else {
+        args.tasks.clone()
+    };
+    if !args.json {
+        println!(
+            "{:<18} {:>7} {:>6} {:>16} {:>16} {:>14}",
+            "TASK", "THREADS", "ENVS", "PHYSICS STEPS/s", "CONTROL STEPS/s", "µs/WORLD STEP"
+        );
+    }
+    let mut failed = 0usize;
+    for task in &tasks {
+        let prepared = match prepare(task, None, &args.variant, &args.path_flags) {
+            Ok(prepared) => prepared,
+            Err(_) => {
+                failed += 1;
+                continue;
+            }
+        };
+        let name = task.file_stem().map_or_else(
+            || prepared.plan.task.name.clone(),
+            |s| s.to_string_lossy().into_owned(),
+        );
+        for &threads in &args.threads {
+            match zerobot_runtime::bench_sim(&prepared.config, args.envs, threads, args.steps) {
+                Ok(r) if args.json => println!(
+                    "{}",
+                    serde_json::json!({
+                        "task": name,
+                        "threads": r.threads,
+                        "envs": r.envs,
+                        "physics_steps_per_s": r.physics_steps_per_s,
+                        "control_steps_per_s": r.control_steps_per_s,
+                        "us_per_world_step": r.us_per_world_step,
+                    })
+                ),
+                Ok(r) => println!(
+                    "{:<18} {:>7} {:>6} {:>16.0} {:>16.0} {:>14.2}",
+                    name,
+                    r.threads,
+                    r.envs,
+                    r.physics_steps_per_s,
+                    r.control_steps_per_s,
+                    r.us_per_world_step
+                ),
+                Err(error) => {
+                    eprintln!("error: {}: {error}", task.display());
+                    failed += 1;
+                    break;
+                }
+            }
+        }
+    }
+    if failed == 0 {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!("{failed} of {} task(s) could not be benched", tasks.len());
+        ExitCode::FAILURE
+    }
+}
