@@ -56,7 +56,7 @@ fn every_task_compiles_to_a_byte_identical_plan_twice() {
         let mut plans = Vec::new();
         for run in 0..2 {
             let dir = out.path().join(format!("{task}_{run}"));
-            let output = zerobot(&["compile", &file, "-o", dir.to_str().unwrap()]);
+            let output = zerobot(&["compile", &file, "--no-assets", "-o", dir.to_str().unwrap()]);
             assert_eq!(
                 output.status.code(),
                 Some(0),
@@ -91,6 +91,7 @@ fn the_multistage_book_plan_pushes_then_grasps_and_lifts() {
     let output = zerobot(&[
         "compile",
         "tasks/multistage_book.yaml",
+        "--no-assets",
         "-o",
         out.path().to_str().unwrap(),
     ]);

@@ -31,10 +31,21 @@ pub fn prepare(
     variant: &str,
     flags: &PathFlags,
 ) -> Result<Prepared, ExitCode> {
+    prepare_with(task, output, variant, true, flags)
+}
+
+/// [`prepare`], optionally without the real2sim stage (an articulated scene builds without it).
+pub fn prepare_with(
+    task: &Path,
+    output: Option<&Path>,
+    variant: &str,
+    assets: bool,
+    flags: &PathFlags,
+) -> Result<Prepared, ExitCode> {
     let plan_dir = output_dir_for(task, output);
     let file = task.display().to_string();
     let started = Instant::now();
-    let (compiled, _) = compile_with_assets(task, &plan_dir, true, flags).map_err(|error| {
+    let (compiled, _) = compile_with_assets(task, &plan_dir, assets, flags).map_err(|error| {
         report_failure(&file, &error, Format::Text);
         ExitCode::FAILURE
     })?;

@@ -8,7 +8,7 @@ use zerobot_runtime::render::render_scene;
 use zerobot_runtime::world::Scene;
 
 use crate::cli::PathFlags;
-use crate::commands::prepare;
+use crate::commands::prepare_with;
 
 #[derive(Debug, clap::Args)]
 pub struct RenderArgs {
@@ -23,15 +23,19 @@ pub struct RenderArgs {
     /// Directory for the plan and assets. Default: build/<task name>.
     #[arg(long)]
     pub build_dir: Option<PathBuf>,
+    /// Skip the real2sim stage: only an articulated scene (drawn from its URDF) renders then.
+    #[arg(long)]
+    pub no_assets: bool,
     #[command(flatten)]
     pub path_flags: PathFlags,
 }
 
 pub fn render(args: &RenderArgs) -> ExitCode {
-    let prepared = match prepare(
+    let prepared = match prepare_with(
         &args.task,
         args.build_dir.as_deref(),
         &args.variant,
+        !args.no_assets,
         &args.path_flags,
     ) {
         Ok(prepared) => prepared,

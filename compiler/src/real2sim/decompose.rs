@@ -7,11 +7,15 @@
 //!
 //! # Hull file format
 //!
-//! JSON, one object per hull, written compactly with the shortest decimal that reads back to the
+//! Plain text, one block per hull; numbers are Rust's shortest decimal that reads back to the
 //! same `f64`, so bytes are deterministic and a write–read round trip is exact:
 //!
-//! ```json
-//! {"format":"zerobot-convex-hulls","version":1,"hulls":[{"vertices":[[x,y,z],...],"triangles":[[0,1,2],...]}]}
+//! ```text
+//! zerobot-convex-hulls 1
+//! hulls <hull count>
+//! hull <vertex count> <triangle count>
+//! v <x> <y> <z>        (vertex count lines)
+//! f <i> <j> <k>        (triangle count lines, 0-based into this hull's vertices)
 //! ```
 //!
 //! Coordinates are in the mesh's frame and units; triangles are 0-based and wound outwards.
@@ -23,7 +27,6 @@ use std::path::Path;
 use parry3d::math::Vector;
 use parry3d::transformation::try_convex_hull;
 use parry3d::transformation::vhacd::{VHACD, VHACDParameters};
-use serde::{Deserialize, Serialize};
 
 use crate::inputs::mesh::TriMesh;
 
@@ -38,7 +41,7 @@ const FORMAT: &str = "zerobot-convex-hulls";
 const VERSION: u32 = 1;
 
 /// A convex polyhedron: its vertices and outward-wound triangles.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ConvexHull {
     pub vertices: Vec<[f64; 3]>,
     pub triangles: Vec<[u32; 3]>,
@@ -219,22 +222,22 @@ fn merge_down_to(hulls: &mut Vec<Hull>, max: usize) {
     }
 }
 
-#[derive(Serialize, Deserialize)]
-struct HullFile {
-    format: String,
-    version: u32,
-    hulls: Vec<ConvexHull>,
-}
-
 /// Writes the hulls atomically (a temp file beside `path`, then a rename).
 pub fn write_hulls(path: &Path, hulls: &[ConvexHull]) -> io::Result<()> {
-    let file = HullFile {
-        format: FORMAT.into(),
-        version: VERSION,
-        hulls: hulls.to_vec(),
-    };
-    let mut bytes = serde_json::to_vec(&file).map_err(io::Error::other)?;
-    bytes.push(b'\n');
+    let mut text = format!("{FORMAT} {VERSION}\nhulls {}\n", hulls.len());
+    for hull in hulls {
+        text.push_str(&format!(
+            "hull {} {}\n",
+            hull.vertices.len(),
+            hull.triangles.len()
+        ));
+        for [x, y, z] in &hull.vertices {
+            text.push_str(&format!("v {x:?} {y:?} {z:?}\n"));
+        }
+        for [a, b, c] in &hull.triangles {
+            text.push_str(&format!("f {a} {b} {c}\n"));
+        }
+    }
     let name = path
         .file_name()
         .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "hull path has no file name"))?;
@@ -242,43 +245,87 @@ pub fn write_hulls(path: &Path, hulls: &[ConvexHull]) -> io::Result<()> {
     temp_name.push(name);
     temp_name.push(".tmp");
     let temp = path.with_file_name(temp_name);
-    fs::write(&temp, &bytes)?;
+    fs::write(&temp, text)?;
     fs::rename(&temp, path).inspect_err(|_| {
         let _ = fs::remove_file(&temp);
     })
 }
 
-/// Reads hulls written by [`write_hulls`], checking the format, the indices and the numbers.
+/// Reads hulls written by [`write_hulls`], checking the header, the counts, the numbers and the
+/// indices.
 pub fn read_hulls(path: &Path) -> Result<Vec<ConvexHull>, DecomposeError> {
     let shown = path.display().to_string();
-    let bytes = fs::read(path).map_err(|e| DecomposeError::Read {
+    let text = fs::read_to_string(path).map_err(|e| DecomposeError::Read {
         path: shown.clone(),
         reason: e.to_string(),
     })?;
-    let format_error = |reason: String| DecomposeError::Format {
-        path: shown.clone(),
+    parse_hulls(&text).map_err(|reason| DecomposeError::Format {
+        path: shown,
         reason,
+    })
+}
+
+fn parse_hulls(text: &str) -> Result<Vec<ConvexHull>, String> {
+    let mut lines = text.lines().enumerate();
+    let mut next = |expected: &str| -> Result<(usize, Vec<&str>), String> {
+        let (number, line) = lines
+            .next()
+            .ok_or_else(|| format!("the file ends where a `{expected}` line was expected"))?;
+        let fields: Vec<&str> = line.split(' ').collect();
+        if fields.first() != Some(&expected) {
+            return Err(format!("line {}: expected a `{expected}` line", number + 1));
+        }
+        Ok((number + 1, fields))
     };
-    let file: HullFile =
-        serde_json::from_slice(&bytes).map_err(|e| format_error(e.to_string()))?;
-    if file.format != FORMAT || file.version != VERSION {
-        return Err(format_error(format!(
-            "it is `{}` version {}, expected `{FORMAT}` version {VERSION}",
-            file.format, file.version
-        )));
+    let (_, header) = next(FORMAT)?;
+    if header != [FORMAT, &VERSION.to_string()] {
+        return Err(format!("unsupported version (expected `{FORMAT} {VERSION}`)"));
     }
-    for (h, hull) in file.hulls.iter().enumerate() {
-        if !hull.vertices.iter().flatten().all(|x| x.is_finite()) {
-            return Err(format_error(format!("hull {h} has a non-finite vertex")));
+    let count = |line: usize, field: Option<&&str>| -> Result<usize, String> {
+        field
+            .and_then(|f| f.parse().ok())
+            .ok_or_else(|| format!("line {line}: expected a count"))
+    };
+    let (line, fields) = next("hulls")?;
+    let hull_count = count(line, fields.get(1))?;
+    let mut hulls = Vec::new();
+    for _ in 0..hull_count {
+        let (line, fields) = next("hull")?;
+        let (vertex_count, triangle_count) = (count(line, fields.get(1))?, count(line, fields.get(2))?);
+        let mut hull = ConvexHull {
+            vertices: Vec::new(),
+            triangles: Vec::new(),
+        };
+        for _ in 0..vertex_count {
+            let (line, fields) = next("v")?;
+            let vertex: Option<Vec<f64>> = fields[1..].iter().map(|f| f.parse().ok()).collect();
+            match vertex.as_deref() {
+                Some(&[x, y, z]) if [x, y, z].iter().all(|c| c.is_finite()) => {
+                    hull.vertices.push([x, y, z])
+                }
+                _ => return Err(format!("line {line}: expected three finite coordinates")),
+            }
         }
-        let count = hull.vertices.len();
-        if hull.triangles.iter().flatten().any(|&i| i as usize >= count) {
-            return Err(format_error(format!(
-                "hull {h} has a triangle index beyond its {count} vertices"
-            )));
+        for _ in 0..triangle_count {
+            let (line, fields) = next("f")?;
+            let triangle: Option<Vec<u32>> = fields[1..].iter().map(|f| f.parse().ok()).collect();
+            match triangle.as_deref() {
+                Some(&[a, b, c]) if [a, b, c].iter().all(|&i| (i as usize) < vertex_count) => {
+                    hull.triangles.push([a, b, c])
+                }
+                _ => {
+                    return Err(format!(
+                        "line {line}: expected three vertex indices below {vertex_count}"
+                    ));
+                }
+            }
         }
+        hulls.push(hull);
     }
-    Ok(file.hulls)
+    if let Some((number, _)) = lines.find(|(_, l)| !l.is_empty()) {
+        return Err(format!("line {}: unexpected text after the last hull", number + 1));
+    }
+    Ok(hulls)
 }
 
 #[cfg(test)]
@@ -431,7 +478,7 @@ mod tests {
     fn hulls_round_trip_through_the_file_exactly() {
         let hulls = convex_decomposition(&l_mesh(), 4).unwrap();
         let folder = tempfile::tempdir().unwrap();
-        let path = folder.path().join("hulls.json");
+        let path = folder.path().join("hulls.txt");
         write_hulls(&path, &hulls).unwrap();
         assert_eq!(read_hulls(&path).unwrap(), hulls);
         let first = fs::read(&path).unwrap();
@@ -449,14 +496,14 @@ mod tests {
     #[test]
     fn a_foreign_file_is_a_format_error_naming_the_file() {
         let folder = tempfile::tempdir().unwrap();
-        let path = folder.path().join("hulls.json");
-        fs::write(&path, r#"{"format":"other","version":1,"hulls":[]}"#).unwrap();
+        let path = folder.path().join("hulls.txt");
+        fs::write(&path, "something-else 1\nhulls 0\n").unwrap();
         let error = read_hulls(&path).unwrap_err();
         assert!(matches!(error, DecomposeError::Format { .. }));
-        assert!(error.to_string().contains("hulls.json"), "{error}");
+        assert!(error.to_string().contains("hulls.txt"), "{error}");
         fs::write(
             &path,
-            r#"{"format":"zerobot-convex-hulls","version":1,"hulls":[{"vertices":[[0,0,0]],"triangles":[[0,0,1]]}]}"#,
+            "zerobot-convex-hulls 1\nhulls 1\nhull 1 1\nv 0 0 0\nf 0 0 1\n",
         )
         .unwrap();
         assert!(matches!(read_hulls(&path), Err(DecomposeError::Format { .. })));

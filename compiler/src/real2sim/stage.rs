@@ -28,6 +28,19 @@ pub const STAGE_VERSION: u32 = 1;
 pub const MIN_FITNESS: f64 = 0.8;
 /// Metres: cloud points this close to the fitted surface count as explained.
 pub const INLIER_DISTANCE: f64 = 0.01;
+/// The ZB-NoPrior surface: octree depth 4 over 6 mm voxels. The `poisson_reconstruction` crate's
+/// solve time grows steeply with depth (slide_bowl, release: depth 4 ≈ 10 s, depth 5 ≈ 35 s,
+/// depth 6 ≈ 200 s on this 2-core machine), and depth 4 already explains the cloud (fitness 1.0,
+/// RMSE 1.5 mm): the baseline's weakness is the unseen back, which no depth fixes.
+const ZB_NOPRIOR_POISSON: PoissonOptions = PoissonOptions {
+    voxel_size: 0.006,
+    max_depth: 4,
+    density_estimation_depth: 4,
+    screening: 0.5,
+    relaxation_iterations: 10,
+    grid_resolution: 32,
+    margin: 0.015,
+};
 
 /// Where the stage reads and writes.
 pub struct StageInput<'a> {
@@ -277,7 +290,7 @@ fn fit_source(
             (source.to_owned(), clean, Some(MeshReportJson::from(&report)), Some(fit.runner_up_gap), fit.world_from_mesh)
         }
         ObjectMesh::PoissonFromView => {
-            let surface = poisson_mesh(cloud, &PoissonOptions::default())
+            let surface = poisson_mesh(cloud, &ZB_NOPRIOR_POISSON)
                 .map_err(|e| fail("compiler::poisson_failed", format!("zb_noprior: Poisson reconstruction of the view's cloud failed: {e}"), "the view's cloud is too small or too flat to close into a surface"))?;
             ("poisson_from_view".to_owned(), surface, None, None, Similarity::identity())
         }

@@ -1,0 +1,105 @@
+//! The real2sim stage through the binary: metric meshes, hulls and poses in the plan, the fit's
+//! accuracy against the reference mesh, the cache, and bad views.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn zerobot(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_zerobot"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("zerobot runs")
+}
+
+/// slide_bowl with the method and the oracle only (the Poisson baseline takes seconds: it has a
+/// test of its own in the compiler crate).
+fn bowl_task(dir: &Path, mask: &str) -> PathBuf {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks/slide_bowl.yaml")).unwrap();
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks/assets");
+    let text = text
+        .replace("assets/", &format!("{}/", assets.display()))
+        .replace(&format!("{}/slide_bowl/view/mask.png", assets.display()), mask)
+        .replace(
+            "baselines: [zb_noprior, acdc_nn, oracle_mesh, nocontact, nocontact_rew, trajopt_rew, crl_octree, zerobot_dir]",
+            "baselines: [oracle_mesh, nocontact]",
+        );
+    let path = dir.join("bowl.yaml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn json_lines(output: &Output) -> Vec<serde_json::Value> {
+    String::from_utf8_lossy(&output.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
+        .collect()
+}
+
+#[test]
+fn real2sim_fits_the_generated_mesh_to_the_view_and_caches_it() {
+    let dir = tempfile::TempDir::new().unwrap();
+    let mask = Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks/assets/slide_bowl/view/mask.png");
+    let task = bowl_task(dir.path(), mask.to_str().unwrap());
+    let out = dir.path().join("build");
+    let args = ["real2sim", task.to_str().unwrap(), "--allow-outside-root", "-o", out.to_str().unwrap(), "--json"];
+    let first = zerobot(&args);
+    assert_eq!(first.status.code(), Some(0), "{}", String::from_utf8_lossy(&first.stderr));
+    let fits = json_lines(&first);
+    let generated = fits.iter().find(|f| f["source"] == "generated").expect("the generated mesh is fitted");
+    let reference = fits.iter().find(|f| f["source"] == "reference").expect("the reference mesh is fitted");
+    assert_eq!(generated["variants"], serde_json::json!(["zerobot", "nocontact"]));
+    // The reference is metric already: its recovered scale is 1.
+    let reference_scale = reference["scale"].as_f64().unwrap();
+    assert!((reference_scale - 1.0).abs() < 0.03, "reference scale {reference_scale}");
+    // The generated mesh comes out the reference's size and shape.
+    let size_error = generated["scale_error_rel"].as_f64().unwrap();
+    assert!(size_error.abs() < 0.03, "size error {size_error}");
+    let chamfer = generated["chamfer_m"].as_f64().unwrap();
+    assert!(chamfer < 0.005, "chamfer {chamfer} m");
+    assert!(generated["fitness"].as_f64().unwrap() > 0.95);
+    // The bowl sits on the table at (0.55, 0, 0.03).
+    let position = &generated["world_from_object"]["position"];
+    let xyz: Vec<f64> = (0..3).map(|i| position[i].as_f64().unwrap()).collect();
+    assert!((xyz[0] - 0.55).abs() < 0.01 && xyz[1].abs() < 0.01 && (xyz[2] - 0.03).abs() < 0.01, "{xyz:?}");
+    assert!(fits.iter().all(|f| f["cached"] == false));
+
+    // The plan names the assets, which exist, relative to the plan's directory.
+    let plan_text = std::fs::read(out.join("plan.json")).unwrap();
+    let plan: zerobot_compiler::Plan = serde_json::from_slice(&plan_text).unwrap();
+    for variant in &plan.variants {
+        let assets = variant.sim.object.assets.as_ref().expect("every variant has assets");
+        assert!(out.join(&assets.mesh).is_file(), "{}", assets.mesh);
+        assert!(out.join(&assets.hulls).is_file(), "{}", assets.hulls);
+        let hulls = zerobot_compiler::real2sim::decompose::read_hulls(&out.join(&assets.hulls)).unwrap();
+        assert!(!hulls.is_empty() && hulls.len() <= 16);
+    }
+
+    // A second run hits the cache and writes the same plan.
+    let second = zerobot(&args);
+    assert_eq!(second.status.code(), Some(0));
+    assert!(json_lines(&second).iter().all(|f| f["cached"] == true));
+    assert_eq!(std::fs::read(out.join("plan.json")).unwrap(), plan_text);
+}
+
+#[test]
+fn a_mask_over_no_object_is_a_located_error() {
+    let dir = tempfile::TempDir::new().unwrap();
+    // A mask that selects a few pixels of the table corner only.
+    let mut mask = image::GrayImage::new(320, 240);
+    for y in 230..240 {
+        for x in 0..4 {
+            mask.put_pixel(x, y, image::Luma([255]));
+        }
+    }
+    let mask_path = dir.path().join("corner_mask.png");
+    mask.save(&mask_path).unwrap();
+    let task = bowl_task(dir.path(), mask_path.to_str().unwrap());
+    let out = dir.path().join("build");
+    let output = zerobot(&["compile", task.to_str().unwrap(), "--allow-outside-root", "-o", out.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("compiler::view_cloud") || stderr.contains("compiler::alignment_failed"), "{stderr}");
+    assert!(stderr.contains("bowl.yaml:"), "located in the task file: {stderr}");
+    assert!(!out.join("plan.json").exists());
+}
