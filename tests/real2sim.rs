@@ -15,7 +15,10 @@ fn zerobot(args: &[&str]) -> Output {
 /// slide_bowl with the method and the oracle only (the Poisson baseline takes seconds: it has a
 /// test of its own in the compiler crate).
 fn bowl_task(dir: &Path, mask: &str) -> PathBuf {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks/slide_bowl.yaml")).unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks/slide_bowl.yaml"),
+    )
+    .unwrap();
     let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks/assets");
     let text = text
         .replace("assets/", &format!("{}/", assets.display()))
@@ -42,16 +45,40 @@ fn real2sim_fits_the_generated_mesh_to_the_view_and_caches_it() {
     let mask = Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks/assets/slide_bowl/view/mask.png");
     let task = bowl_task(dir.path(), mask.to_str().unwrap());
     let out = dir.path().join("build");
-    let args = ["real2sim", task.to_str().unwrap(), "--allow-outside-root", "-o", out.to_str().unwrap(), "--json"];
+    let args = [
+        "real2sim",
+        task.to_str().unwrap(),
+        "--allow-outside-root",
+        "-o",
+        out.to_str().unwrap(),
+        "--json",
+    ];
     let first = zerobot(&args);
-    assert_eq!(first.status.code(), Some(0), "{}", String::from_utf8_lossy(&first.stderr));
+    assert_eq!(
+        first.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
     let fits = json_lines(&first);
-    let generated = fits.iter().find(|f| f["source"] == "generated").expect("the generated mesh is fitted");
-    let reference = fits.iter().find(|f| f["source"] == "reference").expect("the reference mesh is fitted");
-    assert_eq!(generated["variants"], serde_json::json!(["zerobot", "nocontact"]));
+    let generated = fits
+        .iter()
+        .find(|f| f["source"] == "generated")
+        .expect("the generated mesh is fitted");
+    let reference = fits
+        .iter()
+        .find(|f| f["source"] == "reference")
+        .expect("the reference mesh is fitted");
+    assert_eq!(
+        generated["variants"],
+        serde_json::json!(["zerobot", "nocontact"])
+    );
     // The reference is metric already: its recovered scale is 1.
     let reference_scale = reference["scale"].as_f64().unwrap();
-    assert!((reference_scale - 1.0).abs() < 0.03, "reference scale {reference_scale}");
+    assert!(
+        (reference_scale - 1.0).abs() < 0.03,
+        "reference scale {reference_scale}"
+    );
     // The generated mesh comes out the reference's size and shape.
     let size_error = generated["scale_error_rel"].as_f64().unwrap();
     assert!(size_error.abs() < 0.03, "size error {size_error}");
@@ -61,17 +88,26 @@ fn real2sim_fits_the_generated_mesh_to_the_view_and_caches_it() {
     // The bowl sits on the table at (0.55, 0, 0.03).
     let position = &generated["world_from_object"]["position"];
     let xyz: Vec<f64> = (0..3).map(|i| position[i].as_f64().unwrap()).collect();
-    assert!((xyz[0] - 0.55).abs() < 0.01 && xyz[1].abs() < 0.01 && (xyz[2] - 0.03).abs() < 0.01, "{xyz:?}");
+    assert!(
+        (xyz[0] - 0.55).abs() < 0.01 && xyz[1].abs() < 0.01 && (xyz[2] - 0.03).abs() < 0.01,
+        "{xyz:?}"
+    );
     assert!(fits.iter().all(|f| f["cached"] == false));
 
     // The plan names the assets, which exist, relative to the plan's directory.
     let plan_text = std::fs::read(out.join("plan.json")).unwrap();
     let plan: zerobot_compiler::Plan = serde_json::from_slice(&plan_text).unwrap();
     for variant in &plan.variants {
-        let assets = variant.sim.object.assets.as_ref().expect("every variant has assets");
+        let assets = variant
+            .sim
+            .object
+            .assets
+            .as_ref()
+            .expect("every variant has assets");
         assert!(out.join(&assets.mesh).is_file(), "{}", assets.mesh);
         assert!(out.join(&assets.hulls).is_file(), "{}", assets.hulls);
-        let hulls = zerobot_compiler::real2sim::decompose::read_hulls(&out.join(&assets.hulls)).unwrap();
+        let hulls =
+            zerobot_compiler::real2sim::decompose::read_hulls(&out.join(&assets.hulls)).unwrap();
         assert!(!hulls.is_empty() && hulls.len() <= 16);
     }
 
@@ -96,10 +132,22 @@ fn a_mask_over_no_object_is_a_located_error() {
     mask.save(&mask_path).unwrap();
     let task = bowl_task(dir.path(), mask_path.to_str().unwrap());
     let out = dir.path().join("build");
-    let output = zerobot(&["compile", task.to_str().unwrap(), "--allow-outside-root", "-o", out.to_str().unwrap()]);
+    let output = zerobot(&[
+        "compile",
+        task.to_str().unwrap(),
+        "--allow-outside-root",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(output.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(stderr.contains("compiler::view_cloud") || stderr.contains("compiler::alignment_failed"), "{stderr}");
-    assert!(stderr.contains("bowl.yaml:"), "located in the task file: {stderr}");
+    assert!(
+        stderr.contains("compiler::view_cloud") || stderr.contains("compiler::alignment_failed"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("bowl.yaml:"),
+        "located in the task file: {stderr}"
+    );
     assert!(!out.join("plan.json").exists());
 }

@@ -36,7 +36,10 @@ pub fn write_library(root: &Path) -> Result<(), String> {
             fmt6(hi[2] - lo[2])
         );
         let header = [
-            format!("zerobot retrieval-library mesh '{}': {}", entry.name, entry.what),
+            format!(
+                "zerobot retrieval-library mesh '{}': {}",
+                entry.name, entry.what
+            ),
             format!("bounding box {size}; object frame: bbox centre, z up, metres"),
         ];
         let header: Vec<&str> = header.iter().map(String::as_str).collect();
@@ -80,40 +83,152 @@ fn library_entries() -> Vec<LibraryEntry> {
         mesh: centred(mesh),
     };
     vec![
-        entry("book_paperback", "paperback book 18 x 11 x 2.5 cm", cuboid([0.18, 0.11, 0.025])),
-        entry("book_thick", "hardback book 24 x 17 x 4 cm", cuboid([0.24, 0.17, 0.04])),
-        entry("book_thin", "thin book 21 x 15 x 1.5 cm", cuboid([0.21, 0.15, 0.015])),
-        entry("bottle_water", "water bottle r 3.3 cm, 22 cm tall, neck r 1.3 cm", bottle(0.033, 0.22, 0.013)),
-        entry("bottle_wine", "wine bottle r 3.8 cm, 30 cm tall, neck r 1.5 cm", bottle(0.038, 0.30, 0.015)),
-        entry("bowl_large", "bowl r 6 cm base to 12 cm rim, 8 cm tall, 7 mm wall", vessel(0.06, 0.12, 0.08, 0.007, 0.007)),
-        entry("bowl_medium", "bowl r 4.5 cm base to 8 cm rim, 6 cm tall, 6 mm wall", vessel(0.045, 0.08, 0.06, 0.006, 0.006)),
-        entry("bowl_small", "bowl r 3.5 cm base to 6 cm rim, 4.5 cm tall, 5 mm wall", vessel(0.035, 0.06, 0.045, 0.005, 0.005)),
-        entry("box_brick", "box 20 x 10 x 6 cm", cuboid([0.20, 0.10, 0.06])),
-        entry("box_cereal", "cereal box 19 x 7 x 28 cm", cuboid([0.19, 0.07, 0.28])),
+        entry(
+            "book_paperback",
+            "paperback book 18 x 11 x 2.5 cm",
+            cuboid([0.18, 0.11, 0.025]),
+        ),
+        entry(
+            "book_thick",
+            "hardback book 24 x 17 x 4 cm",
+            cuboid([0.24, 0.17, 0.04]),
+        ),
+        entry(
+            "book_thin",
+            "thin book 21 x 15 x 1.5 cm",
+            cuboid([0.21, 0.15, 0.015]),
+        ),
+        entry(
+            "bottle_water",
+            "water bottle r 3.3 cm, 22 cm tall, neck r 1.3 cm",
+            bottle(0.033, 0.22, 0.013),
+        ),
+        entry(
+            "bottle_wine",
+            "wine bottle r 3.8 cm, 30 cm tall, neck r 1.5 cm",
+            bottle(0.038, 0.30, 0.015),
+        ),
+        entry(
+            "bowl_large",
+            "bowl r 6 cm base to 12 cm rim, 8 cm tall, 7 mm wall",
+            vessel(0.06, 0.12, 0.08, 0.007, 0.007),
+        ),
+        entry(
+            "bowl_medium",
+            "bowl r 4.5 cm base to 8 cm rim, 6 cm tall, 6 mm wall",
+            vessel(0.045, 0.08, 0.06, 0.006, 0.006),
+        ),
+        entry(
+            "bowl_small",
+            "bowl r 3.5 cm base to 6 cm rim, 4.5 cm tall, 5 mm wall",
+            vessel(0.035, 0.06, 0.045, 0.005, 0.005),
+        ),
+        entry(
+            "box_brick",
+            "box 20 x 10 x 6 cm",
+            cuboid([0.20, 0.10, 0.06]),
+        ),
+        entry(
+            "box_cereal",
+            "cereal box 19 x 7 x 28 cm",
+            cuboid([0.19, 0.07, 0.28]),
+        ),
         entry("box_cube_06", "cube 6 cm", cuboid([0.06, 0.06, 0.06])),
         entry("box_cube_10", "cube 10 cm", cuboid([0.10, 0.10, 0.10])),
-        entry("box_long", "long box 28 x 5 x 5 cm", cuboid([0.28, 0.05, 0.05])),
-        entry("box_shoe", "shoe box 30 x 18 x 11 cm", cuboid([0.30, 0.18, 0.11])),
-        entry("box_small", "small box 5 x 4 x 3 cm", cuboid([0.05, 0.04, 0.03])),
-        entry("box_tea", "tea box 9 x 6 x 12 cm", cuboid([0.09, 0.06, 0.12])),
-        entry("can_soda", "soda can r 3.3 cm, 12.2 cm tall", cylinder(0.033, 0.122)),
-        entry("can_soup", "soup can r 3.8 cm, 10 cm tall", cylinder(0.038, 0.10)),
-        entry("can_tuna", "tuna can r 4.3 cm, 4 cm tall", cylinder(0.043, 0.04)),
-        entry("cone_frustum", "solid frustum r 5 cm base to 2 cm top, 10 cm tall", frustum(0.05, 0.02, 0.10)),
-        entry("cup_paper", "paper cup r 3 cm base to 4.2 cm rim, 9 cm tall, 3 mm wall", vessel(0.03, 0.042, 0.09, 0.003, 0.004)),
-        entry("ellipsoid_egg", "ellipsoid 6 x 6 x 9 cm", ellipsoid([0.03, 0.03, 0.045])),
-        entry("ellipsoid_flat", "flattened ellipsoid 10 x 8 x 4 cm", ellipsoid([0.05, 0.04, 0.02])),
-        entry("ellipsoid_long", "ellipsoid 14 x 9 x 9 cm", ellipsoid([0.07, 0.045, 0.045])),
-        entry("glass_tall", "tall glass r 3 cm base to 3.5 cm rim, 15 cm tall, 3 mm wall", vessel(0.03, 0.035, 0.15, 0.003, 0.008)),
+        entry(
+            "box_long",
+            "long box 28 x 5 x 5 cm",
+            cuboid([0.28, 0.05, 0.05]),
+        ),
+        entry(
+            "box_shoe",
+            "shoe box 30 x 18 x 11 cm",
+            cuboid([0.30, 0.18, 0.11]),
+        ),
+        entry(
+            "box_small",
+            "small box 5 x 4 x 3 cm",
+            cuboid([0.05, 0.04, 0.03]),
+        ),
+        entry(
+            "box_tea",
+            "tea box 9 x 6 x 12 cm",
+            cuboid([0.09, 0.06, 0.12]),
+        ),
+        entry(
+            "can_soda",
+            "soda can r 3.3 cm, 12.2 cm tall",
+            cylinder(0.033, 0.122),
+        ),
+        entry(
+            "can_soup",
+            "soup can r 3.8 cm, 10 cm tall",
+            cylinder(0.038, 0.10),
+        ),
+        entry(
+            "can_tuna",
+            "tuna can r 4.3 cm, 4 cm tall",
+            cylinder(0.043, 0.04),
+        ),
+        entry(
+            "cone_frustum",
+            "solid frustum r 5 cm base to 2 cm top, 10 cm tall",
+            frustum(0.05, 0.02, 0.10),
+        ),
+        entry(
+            "cup_paper",
+            "paper cup r 3 cm base to 4.2 cm rim, 9 cm tall, 3 mm wall",
+            vessel(0.03, 0.042, 0.09, 0.003, 0.004),
+        ),
+        entry(
+            "ellipsoid_egg",
+            "ellipsoid 6 x 6 x 9 cm",
+            ellipsoid([0.03, 0.03, 0.045]),
+        ),
+        entry(
+            "ellipsoid_flat",
+            "flattened ellipsoid 10 x 8 x 4 cm",
+            ellipsoid([0.05, 0.04, 0.02]),
+        ),
+        entry(
+            "ellipsoid_long",
+            "ellipsoid 14 x 9 x 9 cm",
+            ellipsoid([0.07, 0.045, 0.045]),
+        ),
+        entry(
+            "glass_tall",
+            "tall glass r 3 cm base to 3.5 cm rim, 15 cm tall, 3 mm wall",
+            vessel(0.03, 0.035, 0.15, 0.003, 0.008),
+        ),
         entry("jar", "jar r 4.5 cm, 11 cm tall", cylinder(0.045, 0.11)),
-        entry("mug", "mug r 4 cm, 9.5 cm tall, 5 mm wall, handle on +y", mug(0.04, 0.095)),
-        entry("mug_small", "small mug r 3.2 cm, 7.5 cm tall, 5 mm wall, handle on +y", mug(0.032, 0.075)),
-        entry("plate", "plate r 12.5 cm, 2 cm tall, dished top", plate(0.125, 0.02)),
+        entry(
+            "mug",
+            "mug r 4 cm, 9.5 cm tall, 5 mm wall, handle on +y",
+            mug(0.04, 0.095),
+        ),
+        entry(
+            "mug_small",
+            "small mug r 3.2 cm, 7.5 cm tall, 5 mm wall, handle on +y",
+            mug(0.032, 0.075),
+        ),
+        entry(
+            "plate",
+            "plate r 12.5 cm, 2 cm tall, dished top",
+            plate(0.125, 0.02),
+        ),
         entry("sphere_04", "ball 4 cm across", ellipsoid([0.02; 3])),
         entry("sphere_07", "ball 7 cm across", ellipsoid([0.035; 3])),
         entry("sphere_12", "ball 12 cm across", ellipsoid([0.06; 3])),
-        entry("tube_chips", "chips tube r 3.8 cm, 25 cm tall", cylinder(0.038, 0.25)),
-        entry("tumbler_plain", "tumbler r 3.6 cm base to 4.2 cm rim, 13 cm tall, 5 mm wall", vessel(0.036, 0.042, 0.13, 0.005, 0.008)),
+        entry(
+            "tube_chips",
+            "chips tube r 3.8 cm, 25 cm tall",
+            cylinder(0.038, 0.25),
+        ),
+        entry(
+            "tumbler_plain",
+            "tumbler r 3.6 cm base to 4.2 cm rim, 13 cm tall, 5 mm wall",
+            vessel(0.036, 0.042, 0.13, 0.005, 0.008),
+        ),
     ]
 }
 
@@ -251,10 +366,19 @@ mod tests {
         for entry in &entries {
             assert_eq!(edge_defects(&entry.mesh), (0, 0), "{}", entry.name);
             assert!(entry.mesh.signed_volume() > 0.0, "{}", entry.name);
-            assert!(entry.mesh.triangles.len() <= 1500, "{}: {}", entry.name, entry.mesh.triangles.len());
+            assert!(
+                entry.mesh.triangles.len() <= 1500,
+                "{}: {}",
+                entry.name,
+                entry.mesh.triangles.len()
+            );
             let (lo, hi) = entry.mesh.bbox();
             let longest = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
-            assert!((0.04..=0.301).contains(&longest), "{}: {longest}", entry.name);
+            assert!(
+                (0.04..=0.301).contains(&longest),
+                "{}: {longest}",
+                entry.name
+            );
             for k in 0..3 {
                 assert!((lo[k] + hi[k]).abs() < 1e-9, "{} not centred", entry.name);
             }

@@ -31,7 +31,10 @@ pub struct Compiled {
 }
 
 /// Runs the real2sim stage into `out_dir` (the plan's directory) and fills the plan's assets.
-pub fn build_assets(compiled: &mut Compiled, out_dir: &Path) -> Result<Vec<MeshVariantReport>, CompileError> {
+pub fn build_assets(
+    compiled: &mut Compiled,
+    out_dir: &Path,
+) -> Result<Vec<MeshVariantReport>, CompileError> {
     std::fs::create_dir_all(out_dir).map_err(|e| CompileError::Unreadable {
         path: out_dir.to_owned(),
         reason: format!("cannot create the output directory: {e}"),

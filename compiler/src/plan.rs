@@ -110,7 +110,8 @@ pub struct ObjectBody {
 pub struct ObjectAssets {
     /// The metric mesh (OBJ, metres) in the object frame: origin at its bounding-box centre.
     pub mesh: String,
-    /// Its convex decomposition (JSON, object frame), what the simulator collides with.
+    /// Its convex decomposition (text, object frame; see `real2sim::decompose`), what the
+    /// simulator collides with.
     pub hulls: String,
     /// The object's initial pose in the world, as the alignment recovered it.
     pub world_from_object: Pose,

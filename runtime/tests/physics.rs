@@ -299,7 +299,7 @@ fn object_collides_with_the_plans_convex_decomposition() {
             .collect(),
         triangles: vec![[0, 1, 2]],
     };
-    let hulls_path = dir.path().join("hulls.json");
+    let hulls_path = dir.path().join("hulls.txt");
     write_hulls(&hulls_path, &[half(-0.061, 0.0), half(0.0, 0.061)]).expect("write hulls");
     let mut config = common::can_upright();
     if let Some(assets) = config.sim.object.assets.as_mut() {

@@ -30,8 +30,9 @@ use parry3d::transformation::vhacd::{VHACD, VHACDParameters};
 
 use crate::inputs::mesh::TriMesh;
 
-/// Voxels along the mesh's longest side. Measured: 48 keeps the bowl and tumbler under ~0.1 s
-/// (release) while still resolving a 5 mm wall at 15 cm.
+/// Voxels along the mesh's longest side. Measured with 16 hulls (dependencies optimised, on a
+/// busy 2-core machine): the bowl reference mesh 0.26 s, the tumbler 0.21 s; parry's default 64
+/// costs more and the hulls are cached anyway.
 pub const VOXEL_RESOLUTION: u32 = 48;
 
 /// Concavity (relative to the mesh's hull volume) below which a part is not split further.
@@ -85,7 +86,12 @@ pub fn convex_decomposition(
         return Err(DecomposeError::NonFiniteVertex { index });
     }
     let vertex_count = mesh.vertices.len();
-    if let Some(bad) = mesh.triangles.iter().flatten().find(|&&i| i as usize >= vertex_count) {
+    if let Some(bad) = mesh
+        .triangles
+        .iter()
+        .flatten()
+        .find(|&&i| i as usize >= vertex_count)
+    {
         return Err(DecomposeError::Failed {
             reason: format!("a triangle refers to vertex {bad} of {vertex_count}"),
         });
@@ -136,7 +142,8 @@ fn hull_points_of_parts(
         .voxel_parts()
         .iter()
         .map(|part| {
-            let exact = std::panic::catch_unwind(|| part.compute_exact_convex_hull(points, triangles));
+            let exact =
+                std::panic::catch_unwind(|| part.compute_exact_convex_hull(points, triangles));
             match exact {
                 Ok((vertices, _)) if vertices.len() >= 4 => vertices,
                 _ => std::panic::catch_unwind(|| part.compute_convex_hull(1).0).unwrap_or_default(),
@@ -158,8 +165,9 @@ impl Hull {
         if points.len() < 4 {
             return None;
         }
-        let (vertices, triangles) =
-            std::panic::catch_unwind(|| try_convex_hull(points)).ok()?.ok()?;
+        let (vertices, triangles) = std::panic::catch_unwind(|| try_convex_hull(points))
+            .ok()?
+            .ok()?;
         let volume = signed_volume(&vertices, &triangles);
         (volume > 0.0 && !triangles.is_empty()).then_some(Hull {
             vertices,
@@ -212,7 +220,9 @@ fn merge_down_to(hulls: &mut Vec<Hull>, max: usize) {
         }
         let Some((_, i, j, joint)) = best else {
             // No pair can be hulled together: drop the smallest rather than exceed the cap.
-            if let Some(smallest) = (0..hulls.len()).min_by(|&a, &b| hulls[a].volume.total_cmp(&hulls[b].volume)) {
+            if let Some(smallest) =
+                (0..hulls.len()).min_by(|&a, &b| hulls[a].volume.total_cmp(&hulls[b].volume))
+            {
                 hulls.remove(smallest);
             }
             continue;
@@ -279,7 +289,9 @@ fn parse_hulls(text: &str) -> Result<Vec<ConvexHull>, String> {
     };
     let (_, header) = next(FORMAT)?;
     if header != [FORMAT, &VERSION.to_string()] {
-        return Err(format!("unsupported version (expected `{FORMAT} {VERSION}`)"));
+        return Err(format!(
+            "unsupported version (expected `{FORMAT} {VERSION}`)"
+        ));
     }
     let count = |line: usize, field: Option<&&str>| -> Result<usize, String> {
         field
@@ -291,7 +303,8 @@ fn parse_hulls(text: &str) -> Result<Vec<ConvexHull>, String> {
     let mut hulls = Vec::new();
     for _ in 0..hull_count {
         let (line, fields) = next("hull")?;
-        let (vertex_count, triangle_count) = (count(line, fields.get(1))?, count(line, fields.get(2))?);
+        let (vertex_count, triangle_count) =
+            (count(line, fields.get(1))?, count(line, fields.get(2))?);
         let mut hull = ConvexHull {
             vertices: Vec::new(),
             triangles: Vec::new(),
@@ -323,7 +336,10 @@ fn parse_hulls(text: &str) -> Result<Vec<ConvexHull>, String> {
         hulls.push(hull);
     }
     if let Some((number, _)) = lines.find(|(_, l)| !l.is_empty()) {
-        return Err(format!("line {}: unexpected text after the last hull", number + 1));
+        return Err(format!(
+            "line {}: unexpected text after the last hull",
+            number + 1
+        ));
     }
     Ok(hulls)
 }
@@ -450,7 +466,10 @@ mod tests {
         assert!(hulls.len() >= 2, "{} hulls", hulls.len());
         let notch_centre = [0.07, 0.05, 0.09];
         for (i, hull) in hulls.iter().enumerate() {
-            assert!(!hull_contains(hull, notch_centre), "hull {i} fills the notch");
+            assert!(
+                !hull_contains(hull, notch_centre),
+                "hull {i} fills the notch"
+            );
         }
     }
 
@@ -458,7 +477,11 @@ mod tests {
     fn the_hull_count_never_exceeds_the_cap() {
         for cap in [1, 2, 3, 5] {
             let hulls = convex_decomposition(&l_mesh(), cap).unwrap();
-            assert!(!hulls.is_empty() && hulls.len() <= cap as usize, "cap {cap}: {}", hulls.len());
+            assert!(
+                !hulls.is_empty() && hulls.len() <= cap as usize,
+                "cap {cap}: {}",
+                hulls.len()
+            );
         }
     }
 
@@ -506,7 +529,10 @@ mod tests {
             "zerobot-convex-hulls 1\nhulls 1\nhull 1 1\nv 0 0 0\nf 0 0 1\n",
         )
         .unwrap();
-        assert!(matches!(read_hulls(&path), Err(DecomposeError::Format { .. })));
+        assert!(matches!(
+            read_hulls(&path),
+            Err(DecomposeError::Format { .. })
+        ));
     }
 
     #[test]
@@ -514,7 +540,8 @@ mod tests {
     fn time_reference_meshes() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tasks/assets/objects");
         for name in ["bowl", "tumbler"] {
-            let mesh = crate::inputs::mesh::load_mesh(&root.join(name).join("reference.obj")).unwrap();
+            let mesh =
+                crate::inputs::mesh::load_mesh(&root.join(name).join("reference.obj")).unwrap();
             let start = std::time::Instant::now();
             let hulls = convex_decomposition(&mesh, 16).unwrap();
             println!(

@@ -205,8 +205,6 @@ struct Problem<'a> {
     inlier_distance: f64,
     /// How far from a cloud point to look for the sample whose face it is matched to.
     search_radius: f64,
-    /// Mean distance between neighbouring samples, mesh units (sets the occlusion test's cells).
-    spacing: f64,
 }
 
 impl<'a> Problem<'a> {
@@ -233,17 +231,7 @@ impl<'a> Problem<'a> {
                 [corner(a), corner(b), corner(c)]
             })
             .collect();
-        let area: f64 = mesh
-            .triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|i| Vector3::from(corner(i)));
-                0.5 * (b - a).cross(&(c - a)).norm()
-            })
-            .sum();
-        let spacing = (area / samples.len().max(1) as f64).sqrt();
         Problem {
-            spacing,
             samples,
             faces,
             mesh_centroid: mesh_centroid.into(),
@@ -326,7 +314,7 @@ impl<'a> Problem<'a> {
         let mut source = Vec::with_capacity(cloud.len());
         let mut target = Vec::with_capacity(cloud.len());
         for k in iterations {
-            visible.update(self.samples, &current, self.camera, self.spacing);
+            visible.update(self.samples, &current, self.camera);
             if visible.points.len() < MIN_PAIRS {
                 return None;
             }
@@ -409,7 +397,7 @@ impl<'a> Problem<'a> {
     /// Fitness and inlier rmse of a fit against `cloud`.
     fn score(&self, world_from_mesh: Similarity, cloud: &[[f64; 3]]) -> Option<Fit> {
         let mut visible = Visible::default();
-        visible.update(self.samples, &world_from_mesh, self.camera, self.spacing);
+        visible.update(self.samples, &world_from_mesh, self.camera);
         let tree = KdTree::build(&visible.points);
         let mesh_from_world = world_from_mesh.inverse();
         let (mut inliers, mut squared_sum) = (0usize, 0.0);
@@ -452,56 +440,22 @@ struct Visible {
 }
 
 impl Visible {
-    /// Keeps samples the camera can see: their turned normal points towards it, and no other
-    /// sample lies in front of them along the same line of sight. Without the second test the
-    /// inside of a hollow object (a closed microwave's cavity) would be matched to the cloud
-    /// and pull the scale down.
+    /// Keeps samples whose turned normal points towards the camera: the cloud can only show
+    /// that side of the object.
     fn update(
         &mut self,
         samples: &[SurfacePoint],
         world_from_mesh: &Similarity,
         camera: Vector3<f64>,
-        spacing: f64,
     ) {
         self.points.clear();
         self.sample_index.clear();
         let rotation = world_from_mesh.rotation.to_rotation_matrix();
-        let mut facing: Vec<(usize, Vector3<f64>)> = Vec::new();
         for (index, sample) in samples.iter().enumerate() {
             let point = rotation * Vector3::from(sample.point) * world_from_mesh.scale
                 + world_from_mesh.translation;
             let normal = rotation * Vector3::from(sample.normal);
             if (camera - point).dot(&normal) > 0.0 {
-                facing.push((index, point));
-            }
-        }
-        // A point z-buffer over the image plane of a virtual camera at `camera` looking at the
-        // samples' centre: cells a few sample spacings wide, each keeping its nearest range.
-        let count = facing.len().max(1) as f64;
-        let centre = facing.iter().fold(Vector3::zeros(), |acc, (_, p)| acc + p) / count;
-        let forward = (centre - camera).try_normalize(1e-12).unwrap_or(Vector3::z());
-        let helper = if forward.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
-        let right = forward.cross(&helper).normalize();
-        let down = forward.cross(&right);
-        let distance = (centre - camera).norm().max(1e-6);
-        let spacing = spacing * world_from_mesh.scale;
-        let cell = (1.5 * spacing / distance).max(1e-6);
-        let tolerance = (3.0 * spacing).max(0.01);
-        let key = |p: &Vector3<f64>| {
-            let v = p - camera;
-            let depth = v.dot(&forward).max(1e-9);
-            let cell_of = |x: f64| (x / depth / cell).floor() as i64;
-            ((cell_of(v.dot(&right)), cell_of(v.dot(&down))), v.norm())
-        };
-        let mut nearest: std::collections::HashMap<(i64, i64), f64> = std::collections::HashMap::new();
-        for (_, point) in &facing {
-            let (cell, range) = key(point);
-            let entry = nearest.entry(cell).or_insert(f64::INFINITY);
-            *entry = entry.min(range);
-        }
-        for (index, point) in facing {
-            let (cell, range) = key(&point);
-            if range <= nearest.get(&cell).copied().unwrap_or(f64::INFINITY) + tolerance {
                 self.points.push([point.x, point.y, point.z]);
                 self.sample_index.push(index);
             }

@@ -167,22 +167,23 @@ struct SurfaceSample {
 /// Area-weighted random points on the mesh (fixed seed), with the outward triangle normal.
 fn sample_surface(mesh: &TriMesh, count: usize, seed: u64) -> Vec<SurfaceSample> {
     let corner = |i: u32| Vector3::from(mesh.vertices.get(i as usize).copied().unwrap_or_default());
-    let triangles: Vec<[Vector3<f64>; 3]> =
-        mesh.triangles.iter().map(|t| t.map(corner)).collect();
+    let triangles: Vec<[Vector3<f64>; 3]> = mesh.triangles.iter().map(|t| t.map(corner)).collect();
     let mut cumulative = Vec::with_capacity(triangles.len());
     let mut total = 0.0;
     for [a, b, c] in &triangles {
         total += (b - a).cross(&(c - a)).norm() / 2.0;
         cumulative.push(total);
     }
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return Vec::new();
     }
     let mut random = SplitMix64(seed);
     (0..count)
         .filter_map(|_| {
             let target = random.uniform() * total;
-            let index = cumulative.partition_point(|&c| c < target).min(triangles.len() - 1);
+            let index = cumulative
+                .partition_point(|&c| c < target)
+                .min(triangles.len() - 1);
             let [a, b, c] = triangles[index];
             let (mut u, mut v) = (random.uniform(), random.uniform());
             if u + v > 1.0 {
@@ -207,7 +208,10 @@ fn visible_points(surface: &[SurfaceSample], view: Vector3<f64>) -> Vec<[f64; 3]
     };
     let right = view.cross(&helper).normalize();
     let up = view.cross(&right);
-    let facing: Vec<&SurfaceSample> = surface.iter().filter(|s| s.normal.dot(&view) < 0.0).collect();
+    let facing: Vec<&SurfaceSample> = surface
+        .iter()
+        .filter(|s| s.normal.dot(&view) < 0.0)
+        .collect();
     if facing.is_empty() {
         return Vec::new();
     }
@@ -271,7 +275,7 @@ impl Descriptor {
             *extent = hi - lo;
         }
         extents.sort_by(|a, b| b.total_cmp(a));
-        if !(extents[0] > 0.0) {
+        if extents[0].is_nan() || extents[0] <= 0.0 {
             return None;
         }
         let mut d2 = [0.0; D2_BINS];
@@ -318,7 +322,7 @@ fn voxel_thinned(points: &[[f64; 3]]) -> Vec<Vector3<f64>> {
         .iter()
         .fold((*first, *first), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
     let voxel = (hi - lo).norm() / VOXELS_ACROSS;
-    if !(voxel > 0.0) {
+    if voxel.is_nan() || voxel <= 0.0 {
         return finite;
     }
     let mut seen = std::collections::HashSet::new();
@@ -366,7 +370,8 @@ mod tests {
             for r in 1..rows - 1 {
                 mesh.triangles
                     .push([ring(r, c), ring(r, c + 1), ring(r + 1, c + 1)]);
-                mesh.triangles.push([ring(r, c), ring(r + 1, c + 1), ring(r + 1, c)]);
+                mesh.triangles
+                    .push([ring(r, c), ring(r + 1, c + 1), ring(r + 1, c)]);
             }
         }
         mesh
@@ -390,7 +395,11 @@ mod tests {
     fn sphere(radius: f64) -> TriMesh {
         closed_grid(16, 32, |u, v| {
             let (a, b) = (std::f64::consts::TAU * u, std::f64::consts::PI * v);
-            [radius * b.sin() * a.cos(), radius * b.sin() * a.sin(), -radius * b.cos()]
+            [
+                radius * b.sin() * a.cos(),
+                radius * b.sin() * a.sin(),
+                -radius * b.cos(),
+            ]
         })
     }
 
@@ -398,9 +407,7 @@ mod tests {
     fn cuboid(half: [f64; 3]) -> TriMesh {
         let mut mesh = sphere(1.0);
         for v in &mut mesh.vertices {
-            let scale = (0..3)
-                .map(|k| v[k].abs() / half[k])
-                .fold(0.0, f64::max);
+            let scale = (0..3).map(|k| v[k].abs() / half[k]).fold(0.0, f64::max);
             *v = v.map(|x| x / scale);
         }
         mesh
@@ -516,9 +523,11 @@ mod tests {
         let best = &library[ranking[0].0].name;
         println!("can-like cloud -> {best}: {:?}", &ranking[..3]);
         assert!(
-            ["can", "bottle", "cylinder", "tumbler", "cup", "glass", "jar", "mug"]
-                .iter()
-                .any(|word| best.contains(word)),
+            [
+                "can", "bottle", "cylinder", "tumbler", "cup", "glass", "jar", "mug"
+            ]
+            .iter()
+            .any(|word| best.contains(word)),
             "{best}"
         );
     }

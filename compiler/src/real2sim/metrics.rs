@@ -14,7 +14,10 @@ const TO_SAMPLES: usize = 30_000;
 /// `(fitness, rmse)`: the fraction of cloud points with a mesh surface point within `inlier`
 /// metres, and the RMS distance of those inliers.
 pub fn fit_quality(mesh_in_world: &TriMesh, cloud: &PointCloud, inlier: f64) -> (f64, f64) {
-    let samples: Vec<[f64; 3]> = sample_surface(mesh_in_world, TO_SAMPLES, 7).into_iter().map(|s| s.point).collect();
+    let samples: Vec<[f64; 3]> = sample_surface(mesh_in_world, TO_SAMPLES, 7)
+        .into_iter()
+        .map(|s| s.point)
+        .collect();
     if samples.is_empty() || cloud.points.is_empty() {
         return (0.0, f64::INFINITY);
     }
@@ -29,14 +32,21 @@ pub fn fit_quality(mesh_in_world: &TriMesh, cloud: &PointCloud, inlier: f64) -> 
         }
     }
     let fitness = inliers as f64 / cloud.points.len() as f64;
-    let rmse = if inliers > 0 { (squared / inliers as f64).sqrt() } else { f64::INFINITY };
+    let rmse = if inliers > 0 {
+        (squared / inliers as f64).sqrt()
+    } else {
+        f64::INFINITY
+    };
     (fitness, rmse)
 }
 
 /// Symmetric Chamfer distance in metres: the mean of the two mean nearest-surface distances.
 pub fn chamfer(a: &TriMesh, b: &TriMesh) -> f64 {
     let points = |mesh: &TriMesh, count, seed| -> Vec<[f64; 3]> {
-        sample_surface(mesh, count, seed).into_iter().map(|s| s.point).collect()
+        sample_surface(mesh, count, seed)
+            .into_iter()
+            .map(|s| s.point)
+            .collect()
     };
     let (from_a, to_a) = (points(a, FROM_SAMPLES, 11), points(a, TO_SAMPLES, 12));
     let (from_b, to_b) = (points(b, FROM_SAMPLES, 13), points(b, TO_SAMPLES, 14));

@@ -32,7 +32,12 @@ impl View {
 
 /// Two panels side by side: the task's camera, then a camera turned 90° about the vertical
 /// through the cloud's centre, at the same distance.
-pub fn render_report(mesh_in_world: &TriMesh, cloud: &PointCloud, intrinsics: &Intrinsics, world_from_camera: &Pose) -> RgbImage {
+pub fn render_report(
+    mesh_in_world: &TriMesh,
+    cloud: &PointCloud,
+    intrinsics: &Intrinsics,
+    world_from_camera: &Pose,
+) -> RgbImage {
     let camera = View {
         intrinsics: *intrinsics,
         rotation: quaternion_from_wxyz(world_from_camera.quat_wxyz),
@@ -50,9 +55,14 @@ pub fn render_report(mesh_in_world: &TriMesh, cloud: &PointCloud, intrinsics: &I
 
 fn side_view(cloud: &PointCloud, camera: &View) -> View {
     let count = cloud.points.len().max(1) as f64;
-    let centre = cloud.points.iter().fold(Vector3::zeros(), |acc, p| acc + Vector3::from(*p)) / count;
+    let centre = cloud
+        .points
+        .iter()
+        .fold(Vector3::zeros(), |acc, p| acc + Vector3::from(*p))
+        / count;
     let offset = camera.position - centre;
-    let turned = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2) * offset;
+    let turned =
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2) * offset;
     let eye = centre + turned;
     let rotation = look_at(eye.into(), centre.into(), [0.0, 0.0, 1.0]).unwrap_or(camera.rotation);
     View {
@@ -68,18 +78,37 @@ fn draw(mesh: &TriMesh, cloud: &PointCloud, view: &View) -> RgbImage {
     let mut depth = vec![f64::INFINITY; (w * h) as usize];
     for triangle in &mesh.triangles {
         let corners = triangle.map(|i| mesh.vertices.get(i as usize).copied().unwrap_or([0.0; 3]));
-        let Some(projected) = corners.iter().map(|c| view.project(*c)).collect::<Option<Vec<_>>>() else {
+        let Some(projected) = corners
+            .iter()
+            .map(|c| view.project(*c))
+            .collect::<Option<Vec<_>>>()
+        else {
             continue;
         };
-        let (a, b, c) = (Vector3::from(corners[0]), Vector3::from(corners[1]), Vector3::from(corners[2]));
+        let (a, b, c) = (
+            Vector3::from(corners[0]),
+            Vector3::from(corners[1]),
+            Vector3::from(corners[2]),
+        );
         let normal = (b - a).cross(&(c - a));
         let towards_camera = (view.position - a).normalize();
-        let shade = if normal.norm() > 0.0 { normal.normalize().dot(&towards_camera).abs() } else { 0.0 };
+        let shade = if normal.norm() > 0.0 {
+            normal.normalize().dot(&towards_camera).abs()
+        } else {
+            0.0
+        };
         let grey = (60.0 + 170.0 * shade) as u8;
-        fill_triangle(&mut colour, &mut depth, &projected, Rgb([grey, grey, (grey as f64 * 1.08).min(255.0) as u8]));
+        fill_triangle(
+            &mut colour,
+            &mut depth,
+            &projected,
+            Rgb([grey, grey, (grey as f64 * 1.08).min(255.0) as u8]),
+        );
     }
     for point in &cloud.points {
-        let Some((u, v, z)) = view.project(*point) else { continue };
+        let Some((u, v, z)) = view.project(*point) else {
+            continue;
+        };
         let (x, y) = (u.round() as i64, v.round() as i64);
         if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
             continue;
@@ -92,7 +121,12 @@ fn draw(mesh: &TriMesh, cloud: &PointCloud, view: &View) -> RgbImage {
     colour
 }
 
-fn fill_triangle(colour: &mut RgbImage, depth: &mut [f64], corners: &[(f64, f64, f64)], shade: Rgb<u8>) {
+fn fill_triangle(
+    colour: &mut RgbImage,
+    depth: &mut [f64],
+    corners: &[(f64, f64, f64)],
+    shade: Rgb<u8>,
+) {
     let (w, h) = colour.dimensions();
     let [p0, p1, p2] = [corners[0], corners[1], corners[2]];
     let area = (p1.0 - p0.0) * (p2.1 - p0.1) - (p2.0 - p0.0) * (p1.1 - p0.1);

@@ -23,24 +23,11 @@ use crate::math::{clean_zero, wxyz};
 use crate::plan::{ObjectAssets, ObjectMesh, Plan, Pose, ViewConfig};
 
 /// Bumped when the stage's outputs change for the same inputs (invalidates every cache).
-pub const STAGE_VERSION: u32 = 1;
+pub const STAGE_VERSION: u32 = 2;
 /// A fit that explains less of the cloud than this is refused.
 pub const MIN_FITNESS: f64 = 0.8;
 /// Metres: cloud points this close to the fitted surface count as explained.
 pub const INLIER_DISTANCE: f64 = 0.01;
-/// The ZB-NoPrior surface: octree depth 4 over 6 mm voxels. The `poisson_reconstruction` crate's
-/// solve time grows steeply with depth (slide_bowl, release: depth 4 ≈ 10 s, depth 5 ≈ 35 s,
-/// depth 6 ≈ 200 s on this 2-core machine), and depth 4 already explains the cloud (fitness 1.0,
-/// RMSE 1.5 mm): the baseline's weakness is the unseen back, which no depth fixes.
-const ZB_NOPRIOR_POISSON: PoissonOptions = PoissonOptions {
-    voxel_size: 0.006,
-    max_depth: 4,
-    density_estimation_depth: 4,
-    screening: 0.5,
-    relaxation_iterations: 10,
-    grid_resolution: 32,
-    margin: 0.015,
-};
 
 /// Where the stage reads and writes.
 pub struct StageInput<'a> {
@@ -115,19 +102,28 @@ struct CachedFit {
 
 /// Runs the stage and fills `assets` of every variant's object. Problems are located in the
 /// task file (e.g. an empty mask at `object.view.mask`, an unalignable mesh at its path).
-pub fn run_stage(plan: &mut Plan, input: &StageInput) -> Result<Vec<MeshVariantReport>, Vec<Diagnostic>> {
+pub fn run_stage(
+    plan: &mut Plan,
+    input: &StageInput,
+) -> Result<Vec<MeshVariantReport>, Vec<Diagnostic>> {
     let Some(view) = plan.variants.first().and_then(|v| v.sim.view.clone()) else {
         return Ok(Vec::new());
     };
     let base = input.task_dir;
     let cloud = view_cloud(&view, base, input.task)?;
     let view_key = view_key(plan, &view);
-    let max_hulls = plan.variants.first().map_or(16, |v| v.sim.object.max_convex_hulls);
+    let max_hulls = plan
+        .variants
+        .first()
+        .map_or(16, |v| v.sim.object.max_convex_hulls);
 
     // One fit per distinct mesh source, shared by the variants that use it.
     let mut sources: Vec<(ObjectMesh, Vec<usize>)> = Vec::new();
     for (index, variant) in plan.variants.iter().enumerate() {
-        match sources.iter_mut().find(|(mesh, _)| *mesh == variant.sim.object.mesh) {
+        match sources
+            .iter_mut()
+            .find(|(mesh, _)| *mesh == variant.sim.object.mesh)
+        {
             Some((_, users)) => users.push(index),
             None => sources.push((variant.sim.object.mesh.clone(), vec![index])),
         }
@@ -141,9 +137,21 @@ pub fn run_stage(plan: &mut Plan, input: &StageInput) -> Result<Vec<MeshVariantR
         ObjectMesh::Reference { path } => Some(path.clone()),
         _ => None,
     });
-    if reference_path.is_some() && !sources.iter().any(|(m, _)| matches!(m, ObjectMesh::Reference { .. })) {
+    if reference_path.is_some()
+        && !sources
+            .iter()
+            .any(|(m, _)| matches!(m, ObjectMesh::Reference { .. }))
+    {
         // No oracle variant, but a reference to compare with: fit it too, without a variant.
-        sources.insert(0, (ObjectMesh::Reference { path: reference_path.clone().unwrap_or_default() }, Vec::new()));
+        sources.insert(
+            0,
+            (
+                ObjectMesh::Reference {
+                    path: reference_path.clone().unwrap_or_default(),
+                },
+                Vec::new(),
+            ),
+        );
     }
     for (mesh, users) in &sources {
         let started = Instant::now();
@@ -170,7 +178,10 @@ pub fn run_stage(plan: &mut Plan, input: &StageInput) -> Result<Vec<MeshVariantR
             plan.variants[user].sim.object.assets = Some(fitted.cached.assets.clone());
         }
         reports.push(MeshVariantReport {
-            variants: users.iter().map(|&i| plan.variants[i].name.clone()).collect(),
+            variants: users
+                .iter()
+                .map(|&i| plan.variants[i].name.clone())
+                .collect(),
             source: fitted.cached.source.clone(),
             scale: fitted.cached.assets.scale,
             world_from_object: fitted.cached.assets.world_from_object,
@@ -188,7 +199,11 @@ pub fn run_stage(plan: &mut Plan, input: &StageInput) -> Result<Vec<MeshVariantR
             seconds: started.elapsed().as_secs_f64(),
         });
     }
-    if problems.is_empty() { Ok(reports) } else { Err(problems) }
+    if problems.is_empty() {
+        Ok(reports)
+    } else {
+        Err(problems)
+    }
 }
 
 struct Fitted {
@@ -198,14 +213,36 @@ struct Fitted {
     from_cache: bool,
 }
 
-fn view_cloud(view: &ViewConfig, base: &Path, task: &TaskFile) -> Result<PointCloud, Vec<Diagnostic>> {
-    let spans = task.object.view.as_ref().map(|v| (v.depth.span, v.mask.span));
+fn view_cloud(
+    view: &ViewConfig,
+    base: &Path,
+    task: &TaskFile,
+) -> Result<PointCloud, Vec<Diagnostic>> {
+    let spans = task
+        .object
+        .view
+        .as_ref()
+        .map(|v| (v.depth.span, v.mask.span));
     let (depth_span, mask_span) = spans.unwrap_or_default();
     let depth = load_depth(&base.join(&view.depth)).map_err(|e| {
-        vec![Diagnostic::new("compiler::image_decode", depth_span, format!("`object.view.depth`: {e}")).label("this image")]
+        vec![
+            Diagnostic::new(
+                "compiler::image_decode",
+                depth_span,
+                format!("`object.view.depth`: {e}"),
+            )
+            .label("this image"),
+        ]
     })?;
     let mask = load_mask(&base.join(&view.mask)).map_err(|e| {
-        vec![Diagnostic::new("compiler::image_decode", mask_span, format!("`object.view.mask`: {e}")).label("this image")]
+        vec![
+            Diagnostic::new(
+                "compiler::image_decode",
+                mask_span,
+                format!("`object.view.mask`: {e}"),
+            )
+            .label("this image"),
+        ]
     })?;
     back_project(&depth, &mask, &view.intrinsics, view.depth_scale, &view.world_from_camera).map_err(|error| {
         vec![
@@ -230,14 +267,26 @@ fn view_key(plan: &Plan, view: &ViewConfig) -> String {
 
 fn span_of_mesh(task: &TaskFile, mesh: &ObjectMesh) -> Span {
     match mesh {
-        ObjectMesh::Reference { .. } => task.object.mesh.reference.as_ref().map_or(task.object.mesh.generated.span, |r| r.span),
+        ObjectMesh::Reference { .. } => task
+            .object
+            .mesh
+            .reference
+            .as_ref()
+            .map_or(task.object.mesh.generated.span, |r| r.span),
         ObjectMesh::Generated { .. } => task.object.mesh.generated.span,
         ObjectMesh::PoissonFromView | ObjectMesh::NearestInLibrary { .. } => task
             .baselines
             .as_ref()
             .and_then(|list| {
-                let wanted = if matches!(mesh, ObjectMesh::PoissonFromView) { "zb_noprior" } else { "acdc_nn" };
-                list.value.iter().find(|b| b.value.as_str() == wanted).map(|b| b.span)
+                let wanted = if matches!(mesh, ObjectMesh::PoissonFromView) {
+                    "zb_noprior"
+                } else {
+                    "acdc_nn"
+                };
+                list.value
+                    .iter()
+                    .find(|b| b.value.as_str() == wanted)
+                    .map(|b| b.span)
             })
             .unwrap_or(task.object.mesh.generated.span),
     }
@@ -254,7 +303,11 @@ fn fit_source(
     max_hulls: u32,
 ) -> Result<Fitted, Diagnostic> {
     let span = span_of_mesh(input.task, mesh);
-    let fail = |code: &'static str, message: String, help: &str| Diagnostic::new(code, span, message).label("this mesh").help(help.to_owned());
+    let fail = |code: &'static str, message: String, help: &str| {
+        Diagnostic::new(code, span, message)
+            .label("this mesh")
+            .help(help.to_owned())
+    };
     let source_hash = match mesh {
         ObjectMesh::Generated { path } | ObjectMesh::Reference { path } => plan
             .inputs
@@ -263,7 +316,10 @@ fn fit_source(
             .map(|i| i.blake3.clone())
             .unwrap_or_default(),
         ObjectMesh::PoissonFromView => "poisson".to_owned(),
-        ObjectMesh::NearestInLibrary { library } => format!("library:{library}:{}", library_hash(&input.task_dir.join(library))),
+        ObjectMesh::NearestInLibrary { library } => format!(
+            "library:{library}:{}",
+            library_hash(&input.task_dir.join(library))
+        ),
     };
     let key = {
         let mut hasher = blake3::Hasher::new();
@@ -279,51 +335,127 @@ fn fit_source(
     }
 
     let camera = view.world_from_camera.position;
-    let options = AlignOptions { inlier_distance: INLIER_DISTANCE, ..AlignOptions::default() };
+    let options = AlignOptions {
+        inlier_distance: INLIER_DISTANCE,
+        ..AlignOptions::default()
+    };
     let (source, raw, input_report, runner_up_gap, world_from_mesh) = match mesh {
         ObjectMesh::Generated { path } | ObjectMesh::Reference { path } => {
-            let raw = load_mesh(&input.task_dir.join(path)).map_err(|e| fail("compiler::mesh_decode", format!("`{path}`: {e}"), "re-export the mesh"))?;
+            let raw = load_mesh(&input.task_dir.join(path)).map_err(|e| {
+                fail(
+                    "compiler::mesh_decode",
+                    format!("`{path}`: {e}"),
+                    "re-export the mesh",
+                )
+            })?;
             let (clean, report) = clean_mesh(&raw);
-            let fit = align(&clean, cloud, camera, &options)
-                .map_err(|e| fail("compiler::alignment_failed", format!("the mesh `{path}` could not be aligned to the view: {e}"), "check that the mesh is of the object the mask selects"))?;
-            let source = if matches!(mesh, ObjectMesh::Reference { .. }) { "reference" } else { "generated" };
-            (source.to_owned(), clean, Some(MeshReportJson::from(&report)), Some(fit.runner_up_gap), fit.world_from_mesh)
+            let fit = align(&clean, cloud, camera, &options).map_err(|e| {
+                fail(
+                    "compiler::alignment_failed",
+                    format!("the mesh `{path}` could not be aligned to the view: {e}"),
+                    "check that the mesh is of the object the mask selects",
+                )
+            })?;
+            let source = if matches!(mesh, ObjectMesh::Reference { .. }) {
+                "reference"
+            } else {
+                "generated"
+            };
+            (
+                source.to_owned(),
+                clean,
+                Some(MeshReportJson::from(&report)),
+                Some(fit.runner_up_gap),
+                fit.world_from_mesh,
+            )
         }
         ObjectMesh::PoissonFromView => {
-            let surface = poisson_mesh(cloud, &ZB_NOPRIOR_POISSON)
-                .map_err(|e| fail("compiler::poisson_failed", format!("zb_noprior: Poisson reconstruction of the view's cloud failed: {e}"), "the view's cloud is too small or too flat to close into a surface"))?;
-            ("poisson_from_view".to_owned(), surface, None, None, Similarity::identity())
+            let surface = poisson_mesh(cloud, &PoissonOptions::default()).map_err(|e| {
+                fail(
+                    "compiler::poisson_failed",
+                    format!("zb_noprior: Poisson reconstruction of the view's cloud failed: {e}"),
+                    "the view's cloud is too small or too flat to close into a surface",
+                )
+            })?;
+            (
+                "poisson_from_view".to_owned(),
+                surface,
+                None,
+                None,
+                Similarity::identity(),
+            )
         }
         ObjectMesh::NearestInLibrary { library } => {
             let meshes = load_library(&input.task_dir.join(library)).map_err(|e| {
                 fail("compiler::library_unreadable", format!("acdc_nn: the mesh library `{library}`: {e}"), "create the library (`cargo run --release -p zerobot-assetgen -- tasks/assets`) or point the task at one")
             })?;
             let ranking = rank_by_similarity(cloud, camera, &meshes);
-            let best = ranking.first().and_then(|(i, _)| meshes.get(*i)).ok_or_else(|| fail("compiler::library_unreadable", format!("acdc_nn: the mesh library `{library}` is empty"), "add meshes to the library"))?;
+            let best = ranking
+                .first()
+                .and_then(|(i, _)| meshes.get(*i))
+                .ok_or_else(|| {
+                    fail(
+                        "compiler::library_unreadable",
+                        format!("acdc_nn: the mesh library `{library}` is empty"),
+                        "add meshes to the library",
+                    )
+                })?;
             let (clean, report) = clean_mesh(&best.mesh);
-            let fit = align(&clean, cloud, camera, &options)
-                .map_err(|e| fail("compiler::alignment_failed", format!("acdc_nn: the library mesh `{}` could not be aligned: {e}", best.name), "check the library"))?;
-            (format!("nearest_in_library:{}", best.name), clean, Some(MeshReportJson::from(&report)), Some(fit.runner_up_gap), fit.world_from_mesh)
+            let fit = align(&clean, cloud, camera, &options).map_err(|e| {
+                fail(
+                    "compiler::alignment_failed",
+                    format!(
+                        "acdc_nn: the library mesh `{}` could not be aligned: {e}",
+                        best.name
+                    ),
+                    "check the library",
+                )
+            })?;
+            (
+                format!("nearest_in_library:{}", best.name),
+                clean,
+                Some(MeshReportJson::from(&report)),
+                Some(fit.runner_up_gap),
+                fit.world_from_mesh,
+            )
         }
     };
 
     // The metric mesh in the object frame: scaled, centred on its bounding box, axes of the fit.
-    let scaled: Vec<[f64; 3]> = raw.vertices.iter().map(|v| v.map(|c| c * world_from_mesh.scale)).collect();
-    let (min, max) = bbox(&TriMesh { vertices: scaled.clone(), triangles: Vec::new() });
+    let scaled: Vec<[f64; 3]> = raw
+        .vertices
+        .iter()
+        .map(|v| v.map(|c| c * world_from_mesh.scale))
+        .collect();
+    let (min, max) = bbox(&TriMesh {
+        vertices: scaled.clone(),
+        triangles: Vec::new(),
+    });
     let centre = [0, 1, 2].map(|i| 0.5 * (min[i] + max[i]));
     let metric = TriMesh {
-        vertices: scaled.iter().map(|v| [v[0] - centre[0], v[1] - centre[1], v[2] - centre[2]]).collect(),
+        vertices: scaled
+            .iter()
+            .map(|v| [v[0] - centre[0], v[1] - centre[1], v[2] - centre[2]])
+            .collect(),
         triangles: raw.triangles.clone(),
     };
     // world = R·(s·v) + t = R·(v_object + c) + t, so world_from_object = (R, t + R·c).
-    let rigid = Similarity { scale: 1.0, ..world_from_mesh };
+    let rigid = Similarity {
+        scale: 1.0,
+        ..world_from_mesh
+    };
     let world_from_object_sim = rigid.compose(&Similarity {
         scale: 1.0,
         rotation: nalgebra::UnitQuaternion::identity(),
         translation: nalgebra::Vector3::from(centre),
     });
     let world_from_object = Pose {
-        position: [world_from_object_sim.translation.x, world_from_object_sim.translation.y, world_from_object_sim.translation.z].map(clean_zero),
+        position: [
+            world_from_object_sim.translation.x,
+            world_from_object_sim.translation.y,
+            world_from_object_sim.translation.z,
+        ]
+        .map(clean_zero),
         quat_wxyz: wxyz(&world_from_object_sim.rotation),
     };
     let mesh_in_world = world_mesh(&metric, &world_from_object);
@@ -333,17 +465,45 @@ fn fit_source(
     if fitness < MIN_FITNESS && !matches!(mesh, ObjectMesh::PoissonFromView) {
         return Err(fail(
             "compiler::alignment_failed",
-            format!("the fitted mesh explains only {:.0}% of the view's points (at least {:.0}% needed)", fitness * 100.0, MIN_FITNESS * 100.0),
+            format!(
+                "the fitted mesh explains only {:.0}% of the view's points (at least {:.0}% needed)",
+                fitness * 100.0,
+                MIN_FITNESS * 100.0
+            ),
             "the mesh does not match the object in the view: check the mesh, the mask and the camera pose",
         ));
     }
-    let hulls = convex_decomposition(&metric, max_hulls).map_err(|e| fail("compiler::decomposition_failed", format!("convex decomposition failed: {e}"), "repair the mesh (it must enclose a volume)"))?;
+    let hulls = convex_decomposition(&metric, max_hulls).map_err(|e| {
+        fail(
+            "compiler::decomposition_failed",
+            format!("convex decomposition failed: {e}"),
+            "repair the mesh (it must enclose a volume)",
+        )
+    })?;
 
-    std::fs::create_dir_all(&dir).map_err(|e| fail("compiler::build_write", format!("cannot create {}: {e}", dir.display()), "check the output directory"))?;
-    let write_error = |e: std::io::Error| fail("compiler::build_write", format!("cannot write into {}: {e}", dir.display()), "check the output directory");
-    write_atomic(&dir.join("mesh.obj"), obj_text(&metric, &source).as_bytes()).map_err(write_error)?;
-    write_hulls(&dir.join("hulls.json"), &hulls).map_err(write_error)?;
-    let picture = render_report(&mesh_in_world, cloud, &view.intrinsics, &view.world_from_camera);
+    std::fs::create_dir_all(&dir).map_err(|e| {
+        fail(
+            "compiler::build_write",
+            format!("cannot create {}: {e}", dir.display()),
+            "check the output directory",
+        )
+    })?;
+    let write_error = |e: std::io::Error| {
+        fail(
+            "compiler::build_write",
+            format!("cannot write into {}: {e}", dir.display()),
+            "check the output directory",
+        )
+    };
+    write_atomic(&dir.join("mesh.obj"), obj_text(&metric, &source).as_bytes())
+        .map_err(write_error)?;
+    write_hulls(&dir.join("hulls.txt"), &hulls).map_err(write_error)?;
+    let picture = render_report(
+        &mesh_in_world,
+        cloud,
+        &view.intrinsics,
+        &view.world_from_camera,
+    );
     let mut png = Vec::new();
     picture
         .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
@@ -354,7 +514,7 @@ fn fit_source(
         source,
         assets: ObjectAssets {
             mesh: relative(input.out_dir, &dir.join("mesh.obj")),
-            hulls: relative(input.out_dir, &dir.join("hulls.json")),
+            hulls: relative(input.out_dir, &dir.join("hulls.txt")),
             world_from_object,
             scale: world_from_mesh.scale,
             fitness,
@@ -368,26 +528,45 @@ fn fit_source(
     };
     let json = serde_json::to_string_pretty(&cached).unwrap_or_default();
     write_atomic(&dir.join("fit.json"), json.as_bytes()).map_err(write_error)?;
-    Ok(Fitted { metric, cached, dir, from_cache: false })
+    Ok(Fitted {
+        metric,
+        cached,
+        dir,
+        from_cache: false,
+    })
 }
 
 fn read_cache(dir: &Path, key: &str) -> Option<Fitted> {
     let text = std::fs::read_to_string(dir.join("fit.json")).ok()?;
     let cached: CachedFit = serde_json::from_str(&text).ok()?;
-    if cached.stage_version != STAGE_VERSION || cached.assets.cache_key != key || !dir.join("hulls.json").is_file() {
+    if cached.stage_version != STAGE_VERSION || cached.assets.cache_key != key {
         return None;
     }
+    // A damaged or foreign hull file is rebuilt, not handed to the simulator.
+    super::decompose::read_hulls(&dir.join("hulls.txt")).ok()?;
     let metric = load_mesh(&dir.join("mesh.obj")).ok()?;
-    Some(Fitted { metric, cached, dir: dir.to_path_buf(), from_cache: true })
+    Some(Fitted {
+        metric,
+        cached,
+        dir: dir.to_path_buf(),
+        from_cache: true,
+    })
 }
 
 fn library_hash(dir: &Path) -> String {
     let mut hasher = blake3::Hasher::new();
-    let mut names: Vec<PathBuf> = std::fs::read_dir(dir).map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect()).unwrap_or_default();
+    let mut names: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
     names.sort();
     for path in names {
         if let Ok(bytes) = std::fs::read(&path) {
-            hasher.update(path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default().as_bytes());
+            hasher.update(
+                path.file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default()
+                    .as_bytes(),
+            );
             hasher.update(blake3::hash(&bytes).as_bytes());
         }
     }
@@ -408,7 +587,9 @@ pub fn world_mesh(mesh: &TriMesh, world_from_object: &Pose) -> TriMesh {
 }
 
 fn obj_text(mesh: &TriMesh, source: &str) -> String {
-    let mut text = format!("# zerobot real2sim metric mesh ({source}), metres, object frame at the bounding-box centre\n");
+    let mut text = format!(
+        "# zerobot real2sim metric mesh ({source}), metres, object frame at the bounding-box centre\n"
+    );
     for v in &mesh.vertices {
         text.push_str(&format!("v {:.6} {:.6} {:.6}\n", v[0], v[1], v[2]));
     }
@@ -427,11 +608,21 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 }
 
 fn relative(from_dir: &Path, path: &Path) -> String {
-    match (from_dir.canonicalize(), path.parent().and_then(|p| p.canonicalize().ok())) {
+    match (
+        from_dir.canonicalize(),
+        path.parent().and_then(|p| p.canonicalize().ok()),
+    ) {
         (Ok(from), Some(parent)) => {
-            let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
             let dir = crate::files::relative_path(&from, &parent);
-            if dir == "." { name } else { format!("{dir}/{name}") }
+            if dir == "." {
+                name
+            } else {
+                format!("{dir}/{name}")
+            }
         }
         _ => path.display().to_string(),
     }
