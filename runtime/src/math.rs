@@ -51,40 +51,8 @@ pub fn pose_is_finite(pose: &Pose) -> bool {
     pose.translation.is_finite() && pose.rotation.is_finite()
 }
 
-/// SplitMix64 (Steele, Lea, Flood 2014): tiny, seedable, and ours, so a seed means the same
-/// episode forever, whatever crate upgrades bring.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct SplitMix64 {
-    state: u64,
-}
-
-impl SplitMix64 {
-    pub fn new(seed: u64) -> Self {
-        Self { state: seed }
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)` with 53 random bits.
-    pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// Uniform in `[low, high)`; `low` when the range is empty.
-    pub fn uniform(&mut self, low: f64, high: f64) -> f64 {
-        if high > low {
-            low + (high - low) * self.next_f64()
-        } else {
-            low
-        }
-    }
-}
+/// The seeded generator shared with the compiler's real2sim stage.
+pub use zerobot_compiler::real2sim::rng::SplitMix64;
 
 #[cfg(test)]
 mod tests {

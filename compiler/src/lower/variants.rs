@@ -161,7 +161,7 @@ pub fn lower_task(input: &LowerInput) -> Result<Plan, Vec<Diagnostic>> {
 
 /// The paper's state vector, plus the goal when the start is randomised and the articulation's
 /// state when there is one.
-fn observation_layout(randomised: bool, articulated: bool) -> Vec<ObservationPart> {
+pub fn observation_layout(randomised: bool, articulated: bool) -> Vec<ObservationPart> {
     let mut parts = vec![
         ("object_position", 3),
         ("object_quat_wxyz", 4),

@@ -149,13 +149,7 @@ fn has_area(vertices: &[[f64; 3]], [a, b, c]: [u32; 3], tolerance: f64) -> bool 
         vertices[b as usize],
         vertices[c as usize],
     );
-    let e1 = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-    let e2 = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-    let cross = [
-        e1[1] * e2[2] - e1[2] * e2[1],
-        e1[2] * e2[0] - e1[0] * e2[2],
-        e1[0] * e2[1] - e1[1] * e2[0],
-    ];
+    let cross = super::surface::doubled_area_normal(a, b, c);
     let doubled_area = (cross[0] * cross[0] + cross[1] * cross[1] + cross[2] * cross[2]).sqrt();
     doubled_area > tolerance * tolerance
 }

@@ -11,7 +11,7 @@ pub mod library;
 pub mod metrics;
 pub mod poisson;
 pub mod render;
-mod rng;
+pub mod rng;
 pub mod stage;
 pub mod surface;
 pub mod transform;

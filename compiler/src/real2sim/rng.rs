@@ -1,25 +1,25 @@
-//! A tiny seeded generator (SplitMix64), kept local so that sampled surfaces and ICP hypotheses
-//! never change with a crate upgrade.
+//! A tiny seeded generator (SplitMix64), ours so that sampled surfaces, ICP hypotheses and the
+//! runtime's episodes never change with a crate upgrade. The runtime uses this one too.
 
 /// SplitMix64 (Steele, Lea, Flood 2014): one 64-bit state, passes BigCrush, trivially seeded.
-#[derive(Debug, Clone)]
-pub(crate) struct SplitMix64 {
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SplitMix64 {
     state: u64,
 }
 
 impl SplitMix64 {
-    pub(crate) fn new(seed: u64) -> Self {
+    pub fn new(seed: u64) -> Self {
         Self { state: seed }
     }
 
     /// An independent stream for item `index` of a batch, so results do not depend on which
     /// thread or in which order the items run.
-    pub(crate) fn for_stream(seed: u64, index: u64) -> Self {
+    pub fn for_stream(seed: u64, index: u64) -> Self {
         let mut mixer = Self::new(seed ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03));
         Self::new(mixer.next_u64())
     }
 
-    pub(crate) fn next_u64(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.state;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -28,8 +28,17 @@ impl SplitMix64 {
     }
 
     /// Uniform in [0, 1) with 53 random bits.
-    pub(crate) fn next_f64(&mut self) -> f64 {
+    pub fn next_f64(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// Uniform in `[low, high)`; `low` when the range is empty.
+    pub fn uniform(&mut self, low: f64, high: f64) -> f64 {
+        if high > low {
+            low + (high - low) * self.next_f64()
+        } else {
+            low
+        }
     }
 }
 

@@ -57,13 +57,7 @@ impl Face {
         let corner = |k: usize| mesh.vertices.get(triangle[k] as usize).copied();
         let corners = [corner(0)?, corner(1)?, corner(2)?];
         let [a, b, c] = corners;
-        let e1 = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-        let e2 = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-        let cross = [
-            e1[1] * e2[2] - e1[2] * e2[1],
-            e1[2] * e2[0] - e1[0] * e2[2],
-            e1[0] * e2[1] - e1[1] * e2[0],
-        ];
+        let cross = doubled_area_normal(a, b, c);
         let doubled_area = (cross[0] * cross[0] + cross[1] * cross[1] + cross[2] * cross[2]).sqrt();
         if !(doubled_area > 0.0 && doubled_area.is_finite()) {
             return None;
@@ -135,6 +129,17 @@ pub(crate) fn closest_point_on_triangle(p: [f64; 3], [a, b, c]: [[f64; 3]; 3]) -
     let (v, w) = (vb / denominator, vc / denominator);
     let q = along(a, ab, v);
     along(q, ac, w)
+}
+
+/// (b − a) × (c − a): the face normal scaled by twice the triangle's area.
+pub(crate) fn doubled_area_normal(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> [f64; 3] {
+    let e1 = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+    let e2 = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+    [
+        e1[1] * e2[2] - e1[2] * e2[1],
+        e1[2] * e2[0] - e1[0] * e2[2],
+        e1[0] * e2[1] - e1[1] * e2[0],
+    ]
 }
 
 #[cfg(test)]

@@ -14,31 +14,9 @@ pub fn repo_root() -> PathBuf {
         .unwrap_or_default()
 }
 
+/// The layout the compiler gives a task with a goal in the state (the tests vary the start).
 fn observation(articulated: bool) -> Vec<ObservationPart> {
-    let mut parts = vec![
-        ("object_position", 3),
-        ("object_quat_wxyz", 4),
-        ("left_finger_position", 3),
-        ("right_finger_position", 3),
-        ("gripper_quat_wxyz", 4),
-        ("gripper_closed", 1),
-        ("goal_position", 3),
-        ("goal_quat_wxyz", 4),
-    ];
-    if articulated {
-        parts.extend([
-            ("joint_position", 1),
-            ("tracked_link_position", 3),
-            ("tracked_link_quat_wxyz", 4),
-        ]);
-    }
-    parts
-        .into_iter()
-        .map(|(name, size)| ObservationPart {
-            name: name.to_string(),
-            size,
-        })
-        .collect()
+    zerobot_compiler::lower::variants::observation_layout(true, articulated)
 }
 
 pub fn train_config(goal: Pose, success: SuccessConfig, articulated: bool) -> TrainConfig {
