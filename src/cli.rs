@@ -16,6 +16,7 @@ use zerobot_compiler::{
 use crate::commands::bench::BenchSimArgs;
 use crate::commands::render::RenderArgs;
 use crate::commands::sim::SimArgs;
+use crate::commands::train::{EvalArgs, TrainArgs};
 use crate::report::{render_text, to_json};
 
 #[derive(Debug, Parser)]
@@ -99,6 +100,11 @@ pub enum Command {
     /// Draw a task's scene from its camera (object, background, gripper at home, goal ghost)
     /// into a PNG.
     Render(RenderArgs),
+    /// Learn a task from scratch with PPO and the contact action space; stops at the task's
+    /// success threshold or the time limit; writes metrics, checkpoints and an evaluation.
+    Train(TrainArgs),
+    /// Evaluate a run: argmax contacts, mean actions, success rate with a 95% interval.
+    Eval(EvalArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -136,6 +142,8 @@ pub fn run(cli: Cli) -> ExitCode {
             what: BenchCommand::Sim(args),
         } => crate::commands::bench::bench_sim(&args),
         Command::Render(args) => crate::commands::render::render(&args),
+        Command::Train(args) => crate::commands::train::train(&args),
+        Command::Eval(args) => crate::commands::train::eval(&args),
     }
 }
 

@@ -264,11 +264,46 @@ impl Env {
             .any(|i| f64::from(p[i]) < workspace.min[i] || f64::from(p[i]) > workspace.max[i]);
         let progress = self.progress(context, world_from_object);
         outcome.reward = -progress.mean_flow;
+        let contact_scale = scene.config.train.reward.contact_reward_scale as f32;
+        if contact_scale > 0.0 {
+            outcome.reward -= contact_scale * self.tcp_to_object_distance(context);
+        }
         outcome.success =
             !outcome.left_workspace && is_success(&scene.config.train.success, &progress);
         let limit = scene.config.train.episode_steps;
         outcome.truncated = limit > 0 && self.episode.steps >= limit;
         outcome
+    }
+
+    /// Distance from the gripper's tool centre point to the nearest object (or articulation)
+    /// collider, metres: the contact reward of the NoContAct-Rew and TrajOpt-Rew baselines is
+    /// minus this, scaled. Zero inside the object.
+    pub fn tcp_to_object_distance(&self, context: &EnvContext) -> f32 {
+        let bodies = &self.world.physics.bodies;
+        let Some(palm) = bodies.get(self.world.gripper.palm) else {
+            return 0.0;
+        };
+        let tcp = (*palm.position() * context.scene.gripper.palm_from_tcp).translation;
+        self.world
+            .obstacles
+            .iter()
+            .filter(|(_, role)| matches!(role, ColliderRole::Object | ColliderRole::Articulation))
+            .filter_map(|(handle, _)| self.world.physics.colliders.get(*handle))
+            .map(|c| c.shape().distance_to_point(c.position(), tcp, true))
+            .fold(f32::INFINITY, f32::min)
+            .min(10.0)
+    }
+
+    /// The goal-flow vector the residual policy acts on: the mean over the flow points of
+    /// T_goal·q − T_obj·q (a translation, world frame), and the rotation from the object's
+    /// orientation to the goal's as an axis-angle vector (world frame).
+    pub fn goal_flow_vector(&self, context: &EnvContext) -> (Vector, Vector) {
+        let world_from_object = self.world.object_pose(&context.scene);
+        let goal = self.episode.world_from_goal;
+        let q = context.flow.centroid;
+        let translation = goal.transform_point(q) - world_from_object.transform_point(q);
+        let rotation = (goal.rotation * world_from_object.rotation.inverse()).normalize();
+        (translation, rotation.to_scaled_axis())
     }
 
     fn body_poses_finite(&self) -> bool {

@@ -16,9 +16,11 @@
 
 pub mod articulation;
 pub mod bench;
+pub mod contact;
 pub mod env;
 pub mod error;
 pub mod gripper;
+pub mod learn;
 pub mod math;
 pub mod render;
 pub mod reward;

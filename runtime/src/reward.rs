@@ -11,6 +11,8 @@ use crate::shapes::Mesh;
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlowPoints {
     pub points_in_object: Vec<Vector>,
+    /// Their mean, object frame.
+    pub centroid: Vector,
 }
 
 /// The flow points are sampled with this seed: the reward is a function of the scene only.
@@ -30,6 +32,7 @@ impl FlowPoints {
         if total <= 0.0 {
             return FlowPoints {
                 points_in_object: Vec::new(),
+                centroid: Vector::ZERO,
             };
         }
         let mut rng = SplitMix64::new(FLOW_POINTS_SEED);
@@ -44,8 +47,13 @@ impl FlowPoints {
                 let r2 = rng.next_f64() as f32;
                 a * (1.0 - r1) + b * (r1 * (1.0 - r2)) + c * (r1 * r2)
             })
-            .collect();
-        FlowPoints { points_in_object }
+            .collect::<Vec<Vector>>();
+        let centroid = points_in_object.iter().copied().sum::<Vector>()
+            / points_in_object.len().max(1) as f32;
+        FlowPoints {
+            points_in_object,
+            centroid,
+        }
     }
 
     /// mean‖flow_p‖: with p = T_obj·q for q in the object frame, T_goal·T_obj⁻¹·p − p is

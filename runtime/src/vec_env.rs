@@ -23,6 +23,9 @@ pub struct StepInfo {
     pub nan_resets: Vec<bool>,
     /// Envs reset because the object left the workspace.
     pub workspace_resets: Vec<bool>,
+    /// The last state of each episode that ended this step (before the autoreset), for
+    /// bootstrapping a truncated episode; `None` for envs that go on.
+    pub final_states: Vec<Option<State>>,
 }
 
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -119,33 +122,57 @@ impl VecEnv {
     /// One control step of every env. Refused as a whole (nothing steps) when an action is NaN
     /// or infinite or the count is wrong.
     pub fn step(&mut self, actions: &[Action]) -> Result<StepResult, EnvError> {
+        let actions: Vec<Option<Action>> = actions.iter().copied().map(Some).collect();
+        self.step_masked(&actions)
+    }
+
+    /// [`VecEnv::step`] for the envs whose action is `Some`; the others do not step (their state
+    /// is returned as it is, with reward 0 and not done). What a learner uses for envs whose
+    /// episode of the current rollout is already over.
+    pub fn step_masked(&mut self, actions: &[Option<Action>]) -> Result<StepResult, EnvError> {
         if actions.len() != self.envs.len() {
             return Err(EnvError::ActionCount {
                 got: actions.len(),
                 envs: self.envs.len(),
             });
         }
-        if let Some(env) = actions.iter().position(|a| !a.is_finite()) {
+        if let Some(env) = actions
+            .iter()
+            .position(|a| a.is_some_and(|a| !a.is_finite()))
+        {
             return Err(EnvError::NonFiniteAction { env });
         }
         let context = &self.context;
         let mut envs = std::mem::take(&mut self.envs);
-        let outcomes: Vec<(StepOutcome, State)> = self.run(|| {
+        type Stepped = (Option<StepOutcome>, State, Option<State>);
+        let outcomes: Vec<Stepped> = self.run(|| {
             envs.par_iter_mut()
                 .zip(actions.par_iter())
                 .map(|(env, action)| {
+                    let Some(action) = action else {
+                        return (None, env.state(context), None);
+                    };
                     let outcome = env.step(context, action);
+                    let mut last = None;
                     if outcome.done() {
+                        last = Some(env.state(context));
                         let rng = env.episode.rng;
                         env.reset_with(context, rng);
                     }
-                    (outcome, env.state(context))
+                    (Some(outcome), env.state(context), last)
                 })
                 .collect()
         });
         self.envs = envs;
         let mut result = StepResult::default();
-        for (outcome, state) in outcomes {
+        for (outcome, state, last) in outcomes {
+            let outcome = outcome.unwrap_or(StepOutcome {
+                reward: 0.0,
+                success: false,
+                truncated: false,
+                non_finite: false,
+                left_workspace: false,
+            });
             result.states.push(state);
             result.rewards.push(outcome.reward);
             result.dones.push(outcome.done());
@@ -153,8 +180,22 @@ impl VecEnv {
             result.infos.truncations.push(outcome.truncated);
             result.infos.nan_resets.push(outcome.non_finite);
             result.infos.workspace_resets.push(outcome.left_workspace);
+            result.infos.final_states.push(last);
         }
         Ok(result)
+    }
+
+    /// Runs `f` on every env in parallel (in this vector env's thread pool) and collects the
+    /// results in env order.
+    pub fn map_envs<R: Send>(&self, f: impl Fn(usize, &Env, &EnvContext) -> R + Sync) -> Vec<R> {
+        let context = &self.context;
+        let envs = &self.envs;
+        self.run(|| {
+            envs.par_iter()
+                .enumerate()
+                .map(|(i, env)| f(i, env, context))
+                .collect()
+        })
     }
 
     /// Moves env `env`'s gripper to `world_from_palm` (fingers open or closed), refused if it

@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod render;
 pub mod sim;
+pub mod train;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

@@ -19,6 +19,20 @@ impl SplitMix64 {
         Self::new(mixer.next_u64())
     }
 
+    /// The generator's whole state: `SplitMix64::new(rng.state())` continues exactly where
+    /// `rng` is (what checkpoints store).
+    pub fn state(&self) -> u64 {
+        self.state
+    }
+
+    /// A standard normal draw (Box–Muller on two uniforms; the second value is discarded so that
+    /// the stream stays a plain function of the state).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = (self.next_f64()).max(f64::MIN_POSITIVE);
+        let u2 = self.next_f64();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
     pub fn next_u64(&mut self) -> u64 {
         self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.state;

@@ -1,0 +1,317 @@
+//! The contact action space's sampler (ZeroBot, after HACMan): candidate gripper poses at points
+//! sampled uniformly by area on the object's mesh in its current pose, oriented by the surface
+//! normal, filtered for collisions with batched parry queries.
+//!
+//! - **push**: the gripper closed, its approach axis (palm +z) along the inward normal, the
+//!   fingertips [`PUSH_STANDOFF`] outside the surface plus the plan's contact margin, a random
+//!   roll about the approach axis.
+//! - **grasp**: the gripper open, its closing axis (palm +y) along the normal, so that the
+//!   fingers span the object between the sampled point and the opposite surface found by a ray
+//!   cast through the mesh; the tool centre point at their midpoint; the approach axis random in
+//!   the plane normal to the closing axis, turned to come from above the table (`z ≤ 0`).
+//!
+//! A candidate is valid when the gripper at it (open or closed as its type needs) keeps the
+//! runtime's teleport margin to the object and the background, and its tool centre point is in
+//! the workspace: exactly the test a teleport makes, so a valid candidate always teleports.
+
+use rapier3d::math::{Pose, Rotation, Vector};
+use rapier3d::parry::query::{Ray, RayCast};
+use rapier3d::parry::shape::TriMesh;
+
+use crate::env::{Env, EnvContext};
+use crate::math::SplitMix64;
+use crate::state::State;
+
+/// Gap between the fingertips of a push candidate and the surface, before the plan's contact
+/// margin is added, metres: the teleport margin plus a little.
+pub const PUSH_STANDOFF: f32 = 0.003;
+
+/// A contact type a stage may allow.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ContactKind {
+    Push,
+    Grasp,
+}
+
+impl ContactKind {
+    pub fn from_name(name: &str) -> Option<ContactKind> {
+        match name {
+            "push" => Some(ContactKind::Push),
+            "grasp" => Some(ContactKind::Grasp),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ContactKind::Push => "push",
+            ContactKind::Grasp => "grasp",
+        }
+    }
+
+    /// Whether the gripper arrives open (grasp) or closed (push).
+    pub fn open(self) -> bool {
+        self == ContactKind::Grasp
+    }
+}
+
+/// One candidate contact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Candidate {
+    pub kind: ContactKind,
+    pub world_from_palm: Pose,
+    /// The sampled surface point and its outward normal, world frame.
+    pub point: Vector,
+    pub normal: Vector,
+}
+
+/// What one env's sampling produced.
+#[derive(Debug, Clone, Default)]
+pub struct Sampled {
+    /// The valid candidates, in sampling order.
+    pub candidates: Vec<Candidate>,
+    /// How many were drawn (valid or not).
+    pub drawn: usize,
+}
+
+/// The object's surface, prepared once per scene: cumulative triangle areas, face normals, and a
+/// triangle mesh for the grasp ray casts (object frame).
+#[derive(Debug, Clone)]
+pub struct ContactSampler {
+    cumulative: Vec<f64>,
+    total: f64,
+    normals: Vec<Vector>,
+    mesh: Option<TriMesh>,
+    vertices: Vec<Vector>,
+    triangles: Vec<[u32; 3]>,
+    contact_margin: f32,
+    /// How far the fingertips reach past the tool centre point along the approach axis.
+    tip_beyond_tcp: f32,
+    /// The widest object span the open gripper straddles, metres.
+    max_span: f32,
+}
+
+impl ContactSampler {
+    pub fn new(context: &EnvContext) -> ContactSampler {
+        let scene = &context.scene;
+        let surface = &scene.object_surface;
+        let mut cumulative = Vec::with_capacity(surface.triangles.len());
+        let mut normals = Vec::with_capacity(surface.triangles.len());
+        let mut total = 0.0f64;
+        for t in &surface.triangles {
+            let [a, b, c] = t.map(|i| surface.vertices[i as usize]);
+            let cross = (b - a).cross(c - a);
+            total += f64::from(cross.length() * 0.5);
+            cumulative.push(total);
+            normals.push(cross.try_normalize().unwrap_or(Vector::Z));
+        }
+        let mesh = TriMesh::new(surface.vertices.clone(), surface.triangles.clone()).ok();
+        let gripper = &scene.gripper;
+        let palm_from_tcp = gripper.palm_from_tcp;
+        let closed = gripper.closed_value();
+        let tip_beyond_tcp = gripper
+            .world_shapes(&Pose::IDENTITY, closed)
+            .iter()
+            .map(|(pose, shape)| shape.compute_aabb(pose).maxs.z)
+            .fold(palm_from_tcp.translation.z, f32::max)
+            - palm_from_tcp.translation.z;
+        let open = gripper.open_value();
+        let max_span = 2.0 * (open - closed) - 2.0 * crate::env::TELEPORT_MARGIN;
+        ContactSampler {
+            cumulative,
+            total,
+            normals,
+            mesh,
+            vertices: surface.vertices.clone(),
+            triangles: surface.triangles.clone(),
+            contact_margin: scene.config.train.action_space.sampler.contact_margin as f32,
+            tip_beyond_tcp,
+            max_span,
+        }
+    }
+
+    /// Whether there is a surface to sample on.
+    pub fn is_empty(&self) -> bool {
+        self.total <= 0.0
+    }
+
+    /// A point uniform by area on the surface and its face normal, object frame.
+    pub fn surface_point(&self, rng: &mut SplitMix64) -> Option<(Vector, Vector)> {
+        if self.is_empty() {
+            return None;
+        }
+        let target = rng.next_f64() * self.total;
+        let index = self
+            .cumulative
+            .partition_point(|&c| c <= target)
+            .min(self.triangles.len() - 1);
+        let [a, b, c] = self.triangles[index].map(|i| self.vertices[i as usize]);
+        let r1 = rng.next_f64().sqrt() as f32;
+        let r2 = rng.next_f64() as f32;
+        let point = a * (1.0 - r1) + b * (r1 * (1.0 - r2)) + c * (r1 * r2);
+        Some((point, self.normals[index]))
+    }
+
+    /// Draws `count` candidates of the `kinds` (cycled at random) for `env` as it is now and keeps
+    /// the valid ones.
+    pub fn sample(
+        &self,
+        env: &Env,
+        context: &EnvContext,
+        kinds: &[ContactKind],
+        count: usize,
+        rng: &mut SplitMix64,
+    ) -> Sampled {
+        let mut sampled = Sampled::default();
+        if kinds.is_empty() || self.is_empty() {
+            return sampled;
+        }
+        let world_from_object = env.world.object_pose(&context.scene);
+        for _ in 0..count {
+            sampled.drawn += 1;
+            let kind = kinds[(rng.next_u64() % kinds.len() as u64) as usize];
+            let Some((local_point, local_normal)) = self.surface_point(rng) else {
+                continue;
+            };
+            let roll = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI) as f32;
+            let pose = match kind {
+                ContactKind::Push => Some(self.push_pose(local_point, local_normal, roll)),
+                ContactKind::Grasp => {
+                    let down = world_from_object.rotation.inverse() * -Vector::Z;
+                    self.grasp_pose(local_point, local_normal, roll, down)
+                }
+            };
+            let Some(tcp_in_object) = pose else { continue };
+            let world_from_tcp = world_from_object * tcp_in_object;
+            let world_from_palm = world_from_tcp * context.scene.gripper.palm_from_tcp.inverse();
+            if !in_workspace(context, world_from_tcp.translation) {
+                continue;
+            }
+            let gripper = &context.scene.gripper;
+            let q = if kind.open() {
+                gripper.open_value()
+            } else {
+                gripper.closed_value()
+            };
+            if env
+                .first_obstacle_near(context, &world_from_palm, q)
+                .is_some()
+            {
+                continue;
+            }
+            sampled.candidates.push(Candidate {
+                kind,
+                world_from_palm,
+                point: world_from_object.transform_point(local_point),
+                normal: world_from_object.rotation * local_normal,
+            });
+        }
+        sampled
+    }
+
+    /// The tool centre point of a push at `point` (object frame): approach along −normal.
+    fn push_pose(&self, point: Vector, normal: Vector, roll: f32) -> Pose {
+        let approach = -normal;
+        let rotation = (Rotation::from_axis_angle(approach, roll)
+            * Rotation::from_rotation_arc(Vector::Z, approach))
+        .normalize();
+        let standoff = self.tip_beyond_tcp + PUSH_STANDOFF + self.contact_margin;
+        Pose::from_parts(point + normal * standoff, rotation)
+    }
+
+    /// The tool centre point of a grasp at `point` (object frame; `down` is the world's −z in
+    /// that frame), or `None` when the object is wider there than the open gripper or the ray
+    /// finds no opposite surface.
+    fn grasp_pose(&self, point: Vector, normal: Vector, angle: f32, down: Vector) -> Option<Pose> {
+        let mesh = self.mesh.as_ref()?;
+        let inward = -normal;
+        let start = point + inward * 1e-4;
+        let ray = Ray::new(start, inward);
+        let span = mesh.cast_local_ray(&ray, self.max_span, false)? + 1e-4;
+        if span > self.max_span {
+            return None;
+        }
+        let mid = point + inward * (span * 0.5);
+        // The approach axis: any unit vector normal to the closing axis, from above the table.
+        let helper = if normal.x.abs() < 0.9 {
+            Vector::X
+        } else {
+            Vector::Y
+        };
+        let u = normal.cross(helper).normalize();
+        let v = normal.cross(u);
+        let mut approach = u * angle.cos() + v * angle.sin();
+        if approach.dot(down) < 0.0 {
+            approach = -approach;
+        }
+        Some(Pose::from_parts(mid, frame_from_axes(approach, normal)))
+    }
+
+    /// The state vector `env` would have with its gripper at `candidate`: what V(s′) scores.
+    pub fn imagined_state(
+        &self,
+        base: &crate::state::StateValues,
+        context: &EnvContext,
+        candidate: &Candidate,
+    ) -> State {
+        let gripper = &context.scene.gripper;
+        let open = candidate.kind.open();
+        let q = if open {
+            gripper.open_value()
+        } else {
+            gripper.closed_value()
+        };
+        let mut values = *base;
+        values.left_finger = gripper
+            .world_from_finger(&candidate.world_from_palm, 0, q)
+            .translation;
+        values.right_finger = gripper
+            .world_from_finger(&candidate.world_from_palm, 1, q)
+            .translation;
+        values.gripper_rotation = candidate.world_from_palm.rotation;
+        values.closed = !open;
+        context.layout.write(&values)
+    }
+}
+
+/// The rotation whose +z is `approach` and whose +y is `closing` (taken normal to `approach`).
+pub fn frame_from_axes(approach: Vector, closing: Vector) -> Rotation {
+    let align = Rotation::from_rotation_arc(Vector::Z, approach);
+    let y = align * Vector::Y;
+    let closing = (closing - approach * closing.dot(approach))
+        .try_normalize()
+        .unwrap_or(y);
+    let angle = y.cross(closing).dot(approach).atan2(y.dot(closing));
+    (Rotation::from_axis_angle(approach, angle) * align).normalize()
+}
+
+fn in_workspace(context: &EnvContext, p: Vector) -> bool {
+    let w = &context.scene.config.sim.workspace;
+    let p = p.to_array();
+    (0..3).all(|i| f64::from(p[i]) >= w.min[i] && f64::from(p[i]) <= w.max[i])
+}
+
+/// The contact types of a stage, in order, unknown names skipped (the compiler refuses them).
+pub fn stage_kinds(contacts: &[String]) -> Vec<ContactKind> {
+    let mut kinds = Vec::new();
+    for kind in contacts.iter().filter_map(|c| ContactKind::from_name(c)) {
+        if !kinds.contains(&kind) {
+            kinds.push(kind);
+        }
+    }
+    kinds
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_from_axes_maps_z_and_y() {
+        let approach = Vector::new(0.3, -0.2, -0.9).normalize();
+        let closing = approach.cross(Vector::X).normalize();
+        let r = frame_from_axes(approach, closing);
+        assert!((r * Vector::Z - approach).length() < 1e-5);
+        assert!((r * Vector::Y - closing).length() < 1e-5);
+    }
+}

@@ -1,0 +1,368 @@
+//! Running episodes with the contact action space: contact selection by V(s′) at the start of
+//! each stage segment, teleport, then the Gaussian policy's residual end-effector actions.
+//!
+//! The contact choice is part of the environment as PPO sees it: PPO's actions are the
+//! continuous residuals only, and the teleport is a transition of the environment that happens
+//! between two of them (it changes the state the next action is taken in). The value network PPO
+//! trains is the one that scores the candidates, so better values make better contacts and
+//! better contacts make higher returns; the softmax mixture with a uniform floor K (high during
+//! the warm-up) keeps exploring contacts that the young value function undervalues. Putting the
+//! discrete choice into PPO's action instead would need a log-probability over a candidate set
+//! that changes every decision, which the paper does not do either.
+
+use rapier3d::math::Vector;
+
+use crate::contact::{ContactKind, ContactSampler, stage_kinds};
+use crate::env::Action;
+use crate::error::{BuildError, EnvError};
+use crate::learn::net::{ActorCritic, host, matrix};
+use crate::learn::normalize::RunningMeanStd;
+use crate::learn::ppo::gaussian_log_prob;
+use crate::learn::select::{argmax, sample_index, selection_probabilities};
+use crate::math::SplitMix64;
+use zerobot_compiler::plan::ActionKind;
+use crate::vec_env::VecEnv;
+use crate::world::EnvConfig;
+
+/// A vector env with the variant's action space around it.
+pub struct Learner {
+    pub vec_env: VecEnv,
+    pub sampler: ContactSampler,
+    /// `(allowed contact types, policy steps)` per stage.
+    pub stages: Vec<(Vec<ContactKind>, u32)>,
+    pub contact_mode: bool,
+    pub residual: bool,
+    pub flow_scale: f32,
+    pub max_translation: f32,
+    pub max_rotation: f32,
+    pub observation_size: usize,
+    pub action_size: usize,
+    /// Control steps of one episode.
+    pub episode_steps: u32,
+    pub candidates: usize,
+}
+
+impl Learner {
+    pub fn new(
+        config: &EnvConfig,
+        num_envs: usize,
+        threads: Option<usize>,
+    ) -> Result<Learner, BuildError> {
+        let vec_env = VecEnv::new(config, num_envs, threads)?;
+        let space = &config.train.action_space;
+        let contact_mode = space.kind == ActionKind::Contact;
+        let stages: Vec<(Vec<ContactKind>, u32)> = space
+            .stages
+            .iter()
+            .map(|s| (stage_kinds(&s.contacts), s.policy_steps.max(1)))
+            .collect();
+        if contact_mode && stages.iter().all(|(kinds, _)| kinds.is_empty()) {
+            return Err(BuildError::Invalid(
+                "the contact action space needs a stage that allows push or grasp".into(),
+            ));
+        }
+        let sampler = ContactSampler::new(vec_env.context());
+        if contact_mode && sampler.is_empty() {
+            return Err(BuildError::Invalid(
+                "the contact action space needs the object's surface mesh, and this scene has none"
+                    .into(),
+            ));
+        }
+        let episode_steps = if config.train.episode_steps > 0 {
+            config.train.episode_steps
+        } else {
+            stages.iter().map(|(_, n)| n).sum::<u32>().max(1)
+        };
+        Ok(Learner {
+            observation_size: vec_env.context().layout.len,
+            action_size: if contact_mode { 6 } else { 7 },
+            sampler,
+            stages,
+            contact_mode,
+            residual: space.residual_on_goal_flow,
+            flow_scale: space.flow_action_scale as f32,
+            max_translation: space.max_step_translation as f32,
+            max_rotation: space.max_step_rotation as f32,
+            episode_steps,
+            candidates: space.sampler.candidates.max(1) as usize,
+            vec_env,
+        })
+    }
+
+    pub fn num_envs(&self) -> usize {
+        self.vec_env.num_envs()
+    }
+
+    /// The env action for a policy output `raw`: clipped to [−1, 1] per dimension and scaled to
+    /// the step limits, plus the down-scaled goal-flow vector when the actions are residuals.
+    fn action(&self, env: usize, raw: &[f32]) -> Action {
+        let c = |i: usize| raw[i].clamp(-1.0, 1.0);
+        let mut translation = Vector::new(c(0), c(1), c(2)) * self.max_translation;
+        let mut rotation = Vector::new(c(3), c(4), c(5)) * self.max_rotation;
+        if self.residual
+            && let Ok(e) = self.vec_env.env(env)
+        {
+            let (flow_t, flow_r) = e.goal_flow_vector(self.vec_env.context());
+            translation += flow_t * self.flow_scale;
+            rotation += flow_r * self.flow_scale;
+        }
+        Action {
+            translation: translation.to_array(),
+            rotation: rotation.to_array(),
+            close: if self.contact_mode {
+                true
+            } else {
+                raw[6] > 0.0
+            },
+        }
+    }
+}
+
+/// How the policy acts in a run of episodes.
+pub struct Acting<'a> {
+    /// The networks on the plain (non-autodiff) device.
+    pub model: &'a ActorCritic,
+    pub observations: &'a RunningMeanStd,
+    /// Mean actions and argmax contacts (evaluation) instead of samples.
+    pub deterministic: bool,
+    /// The uniform share K and temperature T of the contact selection (training).
+    pub uniform_k: f64,
+    pub temperature: f64,
+}
+
+/// One env's episode as PPO needs it.
+#[derive(Debug, Clone, Default)]
+pub struct Trajectory {
+    /// Normalised observations, one per step.
+    pub observations: Vec<Vec<f32>>,
+    /// Raw state vectors (the normaliser is updated with them after the rollout).
+    pub raw_observations: Vec<Vec<f32>>,
+    pub actions: Vec<Vec<f32>>,
+    pub log_probs: Vec<f32>,
+    pub values: Vec<f32>,
+    pub rewards: Vec<f32>,
+    /// Ended in a terminal state (success, NaN, left the workspace): no bootstrap.
+    pub terminal: bool,
+    /// V of the state after the last step when the episode was cut by the time limit.
+    pub bootstrap: f32,
+    pub success: bool,
+}
+
+/// What a run of one episode per env produced.
+#[derive(Debug, Clone, Default)]
+pub struct Rollout {
+    pub trajectories: Vec<Trajectory>,
+    pub candidates_drawn: usize,
+    pub candidates_valid: usize,
+    /// Contact decisions where no candidate was valid (the gripper stayed where it was).
+    pub no_valid_contact: usize,
+    pub nan_resets: usize,
+    pub workspace_resets: usize,
+    pub env_steps: usize,
+}
+
+impl Rollout {
+    pub fn successes(&self) -> usize {
+        self.trajectories.iter().filter(|t| t.success).count()
+    }
+
+    pub fn mean_return(&self) -> f64 {
+        let n = self.trajectories.len().max(1) as f64;
+        self.trajectories
+            .iter()
+            .map(|t| t.rewards.iter().map(|&r| f64::from(r)).sum::<f64>())
+            .sum::<f64>()
+            / n
+    }
+}
+
+/// Runs one episode in every env (env `i` from `seeds[i]`) and records it.
+pub fn run_episodes(
+    learner: &mut Learner,
+    seeds: &[u64],
+    acting: &Acting,
+    rng: &mut SplitMix64,
+) -> Result<Rollout, EnvError> {
+    let n = learner.num_envs();
+    let device = acting.model.log_std.val().device();
+    learner.vec_env.reset(seeds)?;
+    let log_std = host(acting.model.log_std.val());
+    let mut rollout = Rollout {
+        trajectories: vec![Trajectory::default(); n],
+        ..Rollout::default()
+    };
+    let mut active = vec![true; n];
+    let mut stage = vec![0usize; n];
+    let mut segment_step = vec![0u32; n];
+    let mut finals: Vec<Option<Vec<f32>>> = vec![None; n];
+    for _ in 0..learner.episode_steps {
+        if !active.iter().any(|&a| a) {
+            break;
+        }
+        if learner.contact_mode {
+            let needs: Vec<bool> = (0..n).map(|i| active[i] && segment_step[i] == 0).collect();
+            choose_contacts(learner, &needs, &stage, acting, rng, &mut rollout)?;
+        }
+        let live: Vec<usize> = (0..n).filter(|&i| active[i]).collect();
+        let states = learner.vec_env.states();
+        let raw: Vec<Vec<f32>> = live.iter().map(|&i| states[i].clone()).collect();
+        let normalized: Vec<Vec<f32>> = raw
+            .iter()
+            .map(|s| acting.observations.normalize(s))
+            .collect();
+        let obs = matrix(
+            normalized.concat(),
+            live.len(),
+            learner.observation_size,
+            &device,
+        );
+        let means = host(acting.model.policy.forward(obs.clone()));
+        let values = host(acting.model.values(obs));
+        let a = learner.action_size;
+        let mut actions: Vec<Option<Action>> = vec![None; n];
+        for (row, &i) in live.iter().enumerate() {
+            let mean = &means[row * a..(row + 1) * a];
+            let sample: Vec<f32> = if acting.deterministic {
+                mean.to_vec()
+            } else {
+                mean.iter()
+                    .zip(&log_std)
+                    .map(|(m, s)| m + s.exp() * rng.normal() as f32)
+                    .collect()
+            };
+            let trajectory = &mut rollout.trajectories[i];
+            trajectory.log_probs.push(gaussian_log_prob(&sample, mean, &log_std));
+            trajectory.values.push(values[row]);
+            actions[i] = Some(learner.action(i, &sample));
+            trajectory.actions.push(sample);
+        }
+        for ((&i, r), z) in live.iter().zip(raw).zip(normalized) {
+            rollout.trajectories[i].raw_observations.push(r);
+            rollout.trajectories[i].observations.push(z);
+        }
+        let result = learner.vec_env.step_masked(&actions)?;
+        rollout.env_steps += live.len();
+        for &i in &live {
+            let trajectory = &mut rollout.trajectories[i];
+            trajectory.rewards.push(result.rewards[i]);
+            let info = &result.infos;
+            if info.nan_resets[i] {
+                rollout.nan_resets += 1;
+            }
+            if info.workspace_resets[i] {
+                rollout.workspace_resets += 1;
+            }
+            if result.dones[i] {
+                active[i] = false;
+                trajectory.success = info.successes[i];
+                trajectory.terminal = info.successes[i] || info.nan_resets[i] || info.workspace_resets[i];
+                if !trajectory.terminal {
+                    finals[i] = info.final_states[i].clone();
+                }
+            }
+            segment_step[i] += 1;
+            if segment_step[i] >= learner.stages.get(stage[i]).map_or(u32::MAX, |s| s.1) {
+                segment_step[i] = 0;
+                stage[i] = (stage[i] + 1).min(learner.stages.len().saturating_sub(1));
+            }
+        }
+    }
+    // Cut by the loop's end without a `done` (episode_steps beyond the env's own limit cannot
+    // happen, but a bootstrap from the current state is the right answer if it does).
+    let states = learner.vec_env.states();
+    for i in 0..n {
+        if active[i] {
+            finals[i] = Some(states[i].clone());
+        }
+    }
+    let boot_rows: Vec<usize> = (0..n).filter(|&i| finals[i].is_some()).collect();
+    if !boot_rows.is_empty() {
+        let rows: Vec<f32> = boot_rows
+            .iter()
+            .flat_map(|&i| acting.observations.normalize(finals[i].as_deref().unwrap_or(&[])))
+            .collect();
+        let obs = matrix(rows, boot_rows.len(), learner.observation_size, &device);
+        let values = host(acting.model.values(obs));
+        for (&i, v) in boot_rows.iter().zip(values) {
+            rollout.trajectories[i].bootstrap = v;
+        }
+    }
+    Ok(rollout)
+}
+
+/// Samples candidates for the envs that `needs`, scores them with V(s′), picks one each and
+/// teleports the gripper there.
+fn choose_contacts(
+    learner: &mut Learner,
+    needs: &[bool],
+    stage: &[usize],
+    acting: &Acting,
+    rng: &mut SplitMix64,
+    rollout: &mut Rollout,
+) -> Result<(), EnvError> {
+    if !needs.iter().any(|&b| b) {
+        return Ok(());
+    }
+    let decision_seed = rng.next_u64();
+    let sampler = &learner.sampler;
+    let stages = &learner.stages;
+    let count = learner.candidates;
+    let per_env = learner.vec_env.map_envs(|i, env, context| {
+        if !needs[i] {
+            return (Vec::new(), Vec::new(), 0);
+        }
+        let kinds = stages.get(stage[i]).map(|s| s.0.as_slice()).unwrap_or(&[]);
+        let mut stream = SplitMix64::for_stream(decision_seed, i as u64);
+        let sampled = sampler.sample(env, context, kinds, count, &mut stream);
+        let base = env.state_values(context);
+        let states: Vec<Vec<f32>> = sampled
+            .candidates
+            .iter()
+            .map(|c| acting.observations.normalize(&sampler.imagined_state(&base, context, c)))
+            .collect();
+        (sampled.candidates, states, sampled.drawn)
+    });
+    let total: usize = per_env.iter().map(|(c, _, _)| c.len()).sum();
+    rollout.candidates_drawn += per_env.iter().map(|(_, _, d)| d).sum::<usize>();
+    rollout.candidates_valid += total;
+    let values = if total > 0 {
+        let rows: Vec<f32> = per_env
+            .iter()
+            .flat_map(|(_, s, _)| s.iter().flatten().copied())
+            .collect();
+        let device = acting.model.log_std.val().device();
+        host(acting.model.values(matrix(rows, total, learner.observation_size, &device)))
+    } else {
+        Vec::new()
+    };
+    let mut offset = 0;
+    for (i, (candidates, _, _)) in per_env.iter().enumerate() {
+        if !needs[i] {
+            continue;
+        }
+        let scores = &values[offset..offset + candidates.len()];
+        offset += candidates.len();
+        let pick = if acting.deterministic {
+            argmax(scores)
+        } else if candidates.is_empty() {
+            None
+        } else {
+            let p = selection_probabilities(scores, acting.uniform_k, acting.temperature);
+            Some(sample_index(&p, rng))
+        };
+        let Some(pick) = pick else {
+            rollout.no_valid_contact += 1;
+            continue;
+        };
+        let c = &candidates[pick];
+        match learner
+            .vec_env
+            .teleport_gripper(i, c.world_from_palm, c.kind.open())
+        {
+            Ok(()) => {}
+            Err(EnvError::TeleportCollides { .. }) => rollout.no_valid_contact += 1,
+            Err(other) => return Err(other),
+        }
+    }
+    Ok(())
+}

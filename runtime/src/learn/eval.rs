@@ -1,0 +1,89 @@
+//! Evaluation with the paper's protocol: argmax contacts, mean actions, `envs` × `episodes`
+//! episodes from seeds disjoint from training's, the success rate with a Wilson 95% interval.
+
+use serde::Serialize;
+
+use crate::error::EnvError;
+use crate::learn::episodes::{Acting, Learner, run_episodes};
+use crate::learn::net::ActorCritic;
+use crate::learn::normalize::RunningMeanStd;
+use crate::math::SplitMix64;
+
+/// Evaluation seeds start here (training's come from a hash of the run seed).
+pub const EVAL_SEED_BASE: u64 = 1 << 48;
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EvalResult {
+    pub success_rate: f64,
+    pub ci95_low: f64,
+    pub ci95_high: f64,
+    pub episodes: usize,
+    pub successes: usize,
+    pub mean_return: f64,
+}
+
+/// The Wilson score interval at 95% for `successes` of `n`.
+pub fn wilson_interval(successes: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let z = 1.959_963_984_540_054_f64;
+    let n = n as f64;
+    let p = successes as f64 / n;
+    let denom = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / denom;
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// `episodes` rounds of one episode per env of `learner`.
+pub fn evaluate(
+    learner: &mut Learner,
+    model: &ActorCritic,
+    observations: &RunningMeanStd,
+    episodes: usize,
+    seed: u64,
+) -> Result<EvalResult, EnvError> {
+    let acting = Acting {
+        model,
+        observations,
+        deterministic: true,
+        uniform_k: 0.0,
+        temperature: 1.0,
+    };
+    let n = learner.num_envs();
+    let mut rng = SplitMix64::new(seed);
+    let (mut successes, mut total, mut returns) = (0usize, 0usize, 0.0f64);
+    for round in 0..episodes {
+        let seeds: Vec<u64> = (0..n)
+            .map(|i| EVAL_SEED_BASE + seed.wrapping_mul(1 << 32) + (round * n + i) as u64)
+            .collect();
+        let rollout = run_episodes(learner, &seeds, &acting, &mut rng)?;
+        successes += rollout.successes();
+        total += rollout.trajectories.len();
+        returns += rollout.mean_return() * rollout.trajectories.len() as f64;
+    }
+    let (low, high) = wilson_interval(successes, total);
+    Ok(EvalResult {
+        success_rate: successes as f64 / total.max(1) as f64,
+        ci95_low: low,
+        ci95_high: high,
+        episodes: total,
+        successes,
+        mean_return: returns / total.max(1) as f64,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wilson_interval_matches_a_known_case() {
+        // 8 of 10: Wilson 95% = [0.4902, 0.9433].
+        let (low, high) = wilson_interval(8, 10);
+        assert!((low - 0.4902).abs() < 1e-3 && (high - 0.9433).abs() < 1e-3, "{low} {high}");
+        let (low, high) = wilson_interval(0, 2560);
+        assert!(low == 0.0 && high < 0.002);
+    }
+}

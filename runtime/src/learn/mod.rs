@@ -1,0 +1,17 @@
+//! Learning from scratch: PPO in burn with the contact action space.
+//!
+//! - [`net`]: the policy and value networks.
+//! - [`ppo`]: GAE, the clipped-surrogate update.
+//! - [`normalize`]: running observation normalisation and reward scaling.
+//! - [`select`]: contact selection from candidate values.
+//! - [`episodes`]: episodes with contact selection, teleport and residual actions.
+//! - [`train`]: the training loop, metrics, checkpoints and resume.
+//! - [`eval`]: evaluation with the paper's protocol.
+
+pub mod episodes;
+pub mod eval;
+pub mod net;
+pub mod normalize;
+pub mod ppo;
+pub mod select;
+pub mod train;

@@ -1,0 +1,184 @@
+//! The networks: a Gaussian policy π(s) (an MLP for the mean and a state-independent log
+//! standard deviation) and a value V(s) (a second MLP), in burn.
+//!
+//! Weights are initialised from our own seeded generator (uniform, variance gain²/fan-in; the
+//! policy's output layer at gain 0.01 so that the first actions are the flow vector's), never
+//! from the backend's RNG: the same seed gives the same network on every backend.
+
+use burn::module::{Module, Param};
+use burn::nn::Linear;
+use burn::optim::GradientsParams;
+use burn::tensor::activation::tanh;
+use burn::tensor::{Device, Tensor, TensorData};
+
+use crate::math::SplitMix64;
+
+/// A tanh MLP.
+#[derive(Module, Debug)]
+pub struct Mlp {
+    pub layers: Vec<Linear>,
+}
+
+fn linear(input: usize, output: usize, gain: f64, rng: &mut SplitMix64, device: &Device) -> Linear {
+    let bound = gain * (3.0 / input as f64).sqrt();
+    let weight: Vec<f32> = (0..input * output)
+        .map(|_| rng.uniform(-bound, bound) as f32)
+        .collect();
+    Linear {
+        weight: Param::from_tensor(Tensor::from_data(
+            TensorData::new(weight, [input, output]),
+            device,
+        )),
+        bias: Some(Param::from_tensor(Tensor::zeros([output], device))),
+    }
+}
+
+impl Mlp {
+    pub fn new(
+        input: usize,
+        hidden: &[usize],
+        output: usize,
+        output_gain: f64,
+        rng: &mut SplitMix64,
+        device: &Device,
+    ) -> Mlp {
+        let mut sizes = vec![input];
+        sizes.extend_from_slice(hidden);
+        let mut layers = Vec::with_capacity(sizes.len());
+        for pair in sizes.windows(2) {
+            layers.push(linear(pair[0], pair[1], 1.0, rng, device));
+        }
+        layers.push(linear(*sizes.last().unwrap_or(&input), output, output_gain, rng, device));
+        Mlp { layers }
+    }
+
+    pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
+        let last = self.layers.len() - 1;
+        let mut x = x;
+        for (i, layer) in self.layers.iter().enumerate() {
+            x = layer.forward(x);
+            if i < last {
+                x = tanh(x);
+            }
+        }
+        x
+    }
+
+    fn visit_params(&self, f: &mut impl FnMut(ParamRef)) {
+        for layer in &self.layers {
+            f(ParamRef::Matrix(&layer.weight));
+            if let Some(bias) = &layer.bias {
+                f(ParamRef::Vector(bias));
+            }
+        }
+    }
+}
+
+enum ParamRef<'a> {
+    Matrix(&'a Param<Tensor<2>>),
+    Vector(&'a Param<Tensor<1>>),
+}
+
+/// The policy and value networks and the policy's log standard deviation.
+#[derive(Module, Debug)]
+pub struct ActorCritic {
+    pub policy: Mlp,
+    pub value: Mlp,
+    pub log_std: Param<Tensor<1>>,
+}
+
+impl ActorCritic {
+    pub fn new(
+        observation: usize,
+        action: usize,
+        hidden: &[usize],
+        initial_log_std: f32,
+        seed: u64,
+        device: &Device,
+    ) -> ActorCritic {
+        let mut rng = SplitMix64::new(seed ^ 0xAC7_0C21);
+        let policy = Mlp::new(observation, hidden, action, 0.01, &mut rng, device);
+        let value = Mlp::new(observation, hidden, 1, 1.0, &mut rng, device);
+        let log_std = Param::from_tensor(Tensor::from_data(
+            TensorData::new(vec![initial_log_std; action], [action]),
+            device,
+        ));
+        ActorCritic {
+            policy,
+            value,
+            log_std,
+        }
+    }
+
+    /// V(s) for a batch, `[batch]`.
+    pub fn values(&self, observations: Tensor<2>) -> Tensor<1> {
+        self.value.forward(observations).squeeze_dim::<1>(1)
+    }
+
+    /// Scales the gradients so that their global L2 norm (over every parameter) is at most
+    /// `max_norm`; returns the norm before clipping.
+    pub fn clip_global_norm(&self, grads: &mut GradientsParams, max_norm: f32) -> f32 {
+        let mut squares = 0.0f64;
+        self.visit_params(&mut |p| {
+            squares += match p {
+                ParamRef::Matrix(p) => grads
+                    .get::<2>(p.id)
+                    .map_or(0.0, |g| f64::from(g.powi_scalar(2).sum().into_scalar::<f32>())),
+                ParamRef::Vector(p) => grads
+                    .get::<1>(p.id)
+                    .map_or(0.0, |g| f64::from(g.powi_scalar(2).sum().into_scalar::<f32>())),
+            };
+        });
+        let norm = squares.sqrt() as f32;
+        if norm.is_finite() && norm > max_norm && max_norm > 0.0 {
+            let scale = max_norm / (norm + 1e-6);
+            self.visit_params(&mut |p| match p {
+                ParamRef::Matrix(p) => {
+                    if let Some(g) = grads.remove::<2>(p.id) {
+                        grads.register::<2>(p.id, g.mul_scalar(scale));
+                    }
+                }
+                ParamRef::Vector(p) => {
+                    if let Some(g) = grads.remove::<1>(p.id) {
+                        grads.register::<1>(p.id, g.mul_scalar(scale));
+                    }
+                }
+            });
+        }
+        norm
+    }
+
+    fn visit_params(&self, f: &mut impl FnMut(ParamRef)) {
+        self.policy.visit_params(f);
+        self.value.visit_params(f);
+        f(ParamRef::Vector(&self.log_std));
+    }
+
+    /// Every parameter's values, flattened in a fixed order (tests compare networks with it).
+    pub fn flat_parameters(&self) -> Vec<f32> {
+        let mut out = Vec::new();
+        self.visit_params(&mut |p| {
+            let data = match p {
+                ParamRef::Matrix(p) => p.val().into_data(),
+                ParamRef::Vector(p) => p.val().into_data(),
+            };
+            out.extend(data.try_to_vec::<f32>().unwrap_or_default());
+        });
+        out
+    }
+}
+
+/// A `[rows, cols]` tensor from row-major host data.
+pub fn matrix(data: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(data, [rows, cols]), device)
+}
+
+pub fn vector(data: Vec<f32>, device: &Device) -> Tensor<1> {
+    let n = data.len();
+    Tensor::from_data(TensorData::new(data, [n]), device)
+}
+
+/// A tensor's values on the host.
+pub fn host<const D: usize>(tensor: Tensor<D>) -> Vec<f32> {
+    tensor.into_data().try_to_vec::<f32>().unwrap_or_default()
+}

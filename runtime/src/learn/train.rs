@@ -1,0 +1,607 @@
+//! The training loop: one episode per env per iteration (the envs are reset from seeds that are
+//! a function of the run's seed and the iteration), PPO on the recorded episodes, metrics,
+//! checkpoints and resume.
+//!
+//! Iterations start from freshly reset envs, so the whole state of a run between two iterations
+//! is the networks, the optimiser, the normalisers, the action generator and a few counters:
+//! exactly what a checkpoint holds, which is why a resumed run repeats the next update bit for
+//! bit (on the same machine and thread count) without serialising any physics.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, ModuleOptimizer};
+use burn::store::ModuleRecord;
+use burn::tensor::{Bytes, Device};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{BuildError, EnvError};
+use crate::learn::episodes::{Acting, Learner, Rollout, run_episodes};
+use crate::learn::net::ActorCritic;
+use crate::learn::normalize::{RewardScaler, RunningMeanStd};
+use crate::learn::ppo::{Batch, Hyper, UpdateStats, gae, update};
+use crate::math::SplitMix64;
+use crate::world::EnvConfig;
+use zerobot_compiler::plan::{Algorithm, PpoConfig};
+
+/// The policy's initial log standard deviation (σ ≈ 0.37 of the step limit).
+pub const INITIAL_LOG_STD: f32 = -1.0;
+/// The columns of `metrics.csv`, in order.
+pub const METRICS_COLUMNS: &str = "iteration,wall_s,env_steps,episodes,success_rate,mean_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,candidates_sampled,candidates_valid,no_valid_contact,nan_resets,workspace_resets,uniform_k";
+
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error("cannot {action} `{path}`: {reason}")]
+    Io {
+        action: &'static str,
+        path: PathBuf,
+        reason: String,
+    },
+    #[error("the checkpoint in `{path}` is unusable: {reason}")]
+    Checkpoint { path: PathBuf, reason: String },
+    #[error("variant `{variant}` uses {what}, which `zerobot train` does not run yet")]
+    Unsupported { variant: String, what: String },
+}
+
+fn io<'a>(action: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> TrainError + 'a {
+    move |e| TrainError::Io {
+        action,
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    }
+}
+
+/// What `zerobot train` was asked for, beyond the plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainOptions {
+    pub seed: u64,
+    pub time_limit_s: f64,
+    /// Stop after this many iterations (tests); `None` = until success or the time limit.
+    pub max_iterations: Option<u64>,
+    /// Envs instead of the plan's `train.envs` (tests).
+    pub envs: Option<usize>,
+    pub threads: Option<usize>,
+    /// Print a progress line per iteration on stderr.
+    pub progress: bool,
+}
+
+/// The PPO hyperparameters the trainer uses when the plan gives none.
+pub fn default_ppo() -> PpoConfig {
+    PpoConfig {
+        learning_rate: 3e-4,
+        gamma: 0.99,
+        gae_lambda: 0.95,
+        clip: 0.2,
+        rollout_steps: 16,
+        epochs: 5,
+        minibatches: 4,
+        value_coef: 0.5,
+        entropy_coef: 0.0,
+        max_grad_norm: 0.5,
+        hidden: vec![64, 64],
+        normalize_observations: true,
+        normalize_rewards: true,
+    }
+}
+
+/// The counters and statistics a checkpoint stores next to the networks and the optimiser.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainState {
+    pub seed: u64,
+    /// Iterations done.
+    pub iteration: u64,
+    pub env_steps: u64,
+    pub episodes: u64,
+    pub wall_s: f64,
+    /// The action-noise and minibatch generator's state.
+    pub rng: u64,
+    pub observations: RunningMeanStd,
+    pub rewards: RewardScaler,
+    pub last_success_rate: f64,
+}
+
+/// One row of `metrics.csv`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct IterationMetrics {
+    pub iteration: u64,
+    pub wall_s: f64,
+    pub env_steps: u64,
+    pub episodes: u64,
+    pub success_rate: f64,
+    pub mean_return: f64,
+    pub update: UpdateStats,
+    pub candidates_sampled: usize,
+    pub candidates_valid: usize,
+    pub no_valid_contact: usize,
+    pub nan_resets: usize,
+    pub workspace_resets: usize,
+    pub uniform_k: f64,
+}
+
+impl IterationMetrics {
+    fn csv(&self) -> String {
+        let u = &self.update;
+        format!(
+            "{},{:.3},{},{},{:.4},{:.5},{:.6},{:.6},{:.5},{:.6},{:.4},{:.5},{},{},{},{},{},{:.3}",
+            self.iteration,
+            self.wall_s,
+            self.env_steps,
+            self.episodes,
+            self.success_rate,
+            self.mean_return,
+            u.policy_loss,
+            u.value_loss,
+            u.entropy,
+            u.approx_kl,
+            u.clip_fraction,
+            u.grad_norm,
+            self.candidates_sampled,
+            self.candidates_valid,
+            self.no_valid_contact,
+            self.nan_resets,
+            self.workspace_resets,
+            self.uniform_k
+        )
+    }
+}
+
+/// The device the networks live on: burn's Flex CPU backend (measured faster than NdArray for
+/// these sizes; see docs/benchmarks.md), with autodiff for the updates.
+pub fn training_device() -> Device {
+    Device::flex().autodiff()
+}
+
+/// A trainer over one plan variant, writing into a run directory.
+pub struct Trainer {
+    pub learner: Learner,
+    pub model: ActorCritic,
+    optimizer: ModuleOptimizer,
+    pub state: TrainState,
+    ppo: PpoConfig,
+    config: EnvConfig,
+    run_dir: PathBuf,
+    device: Device,
+}
+
+/// How a training run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainOutcome {
+    pub iterations: u64,
+    pub env_steps: u64,
+    pub wall_s: f64,
+    pub success_rate: f64,
+    pub reached_threshold: bool,
+}
+
+fn check_supported(config: &EnvConfig, variant: &str) -> Result<(), TrainError> {
+    if config.train.algorithm == Algorithm::Cem {
+        return Err(TrainError::Unsupported {
+            variant: variant.into(),
+            what: "the CEM trajectory optimiser (TrajOpt-Rew)".into(),
+        });
+    }
+    if config.train.action_space.contact_selection
+        == zerobot_compiler::plan::ContactSelection::OctreeZoom
+    {
+        return Err(TrainError::Unsupported {
+            variant: variant.into(),
+            what: "octree-zoom contact selection (CRL-Octree)".into(),
+        });
+    }
+    Ok(())
+}
+
+impl Trainer {
+    /// A fresh run of `config` (variant `variant`) into `run_dir`.
+    pub fn new(
+        config: &EnvConfig,
+        variant: &str,
+        run_dir: &Path,
+        options: &TrainOptions,
+    ) -> Result<Trainer, TrainError> {
+        check_supported(config, variant)?;
+        let envs = options.envs.unwrap_or(config.train.envs as usize).max(1);
+        let learner = Learner::new(config, envs, options.threads)?;
+        let ppo = config.train.ppo.clone().unwrap_or_else(default_ppo);
+        let device = training_device();
+        let hidden: Vec<usize> = ppo.hidden.iter().map(|&h| h.max(1) as usize).collect();
+        let model = ActorCritic::new(
+            learner.observation_size,
+            learner.action_size,
+            &hidden,
+            INITIAL_LOG_STD,
+            options.seed,
+            &device,
+        );
+        let state = TrainState {
+            seed: options.seed,
+            iteration: 0,
+            env_steps: 0,
+            episodes: 0,
+            wall_s: 0.0,
+            rng: SplitMix64::for_stream(options.seed, 0x7EA1).state(),
+            observations: RunningMeanStd::new(learner.observation_size),
+            rewards: RewardScaler::new(ppo.gamma),
+            last_success_rate: 0.0,
+        };
+        Ok(Trainer {
+            learner,
+            model,
+            optimizer: AdamConfig::new().with_epsilon(1e-5).init(),
+            state,
+            ppo,
+            config: config.clone(),
+            run_dir: run_dir.to_path_buf(),
+            device,
+        })
+    }
+
+    /// A run continued from the checkpoint in `run_dir` (the config is the run's own plan).
+    pub fn resume(
+        config: &EnvConfig,
+        variant: &str,
+        run_dir: &Path,
+        options: &TrainOptions,
+    ) -> Result<Trainer, TrainError> {
+        let mut trainer = Trainer::new(config, variant, run_dir, options)?;
+        let (model, optimizer, state) = load_checkpoint(
+            &checkpoint_dir(run_dir),
+            trainer.model.clone(),
+            trainer.optimizer,
+        )?;
+        trainer.model = model;
+        trainer.optimizer = optimizer;
+        trainer.state = state;
+        Ok(trainer)
+    }
+
+    /// The seeds of the iteration's episodes: a function of the run's seed and the iteration.
+    fn episode_seeds(&self, iteration: u64) -> Vec<u64> {
+        let mut rng = SplitMix64::for_stream(self.state.seed ^ 0xE915_0DE5, iteration);
+        (0..self.learner.num_envs()).map(|_| rng.next_u64()).collect()
+    }
+
+    fn uniform_k(&self) -> f64 {
+        let sampler = &self.config.train.action_space.sampler;
+        let warmup = u64::from(sampler.warmup_episodes) * self.learner.num_envs() as u64;
+        if self.state.episodes < warmup {
+            sampler.warmup_k
+        } else {
+            sampler.uniform_k
+        }
+    }
+
+    /// One iteration: the episodes, then the PPO update. Returns its metrics.
+    pub fn iterate(&mut self) -> Result<IterationMetrics, TrainError> {
+        let started = Instant::now();
+        let seeds = self.episode_seeds(self.state.iteration);
+        let mut rng = SplitMix64::new(self.state.rng);
+        let uniform_k = self.uniform_k();
+        let inference = self.model.valid();
+        let rollout = {
+            let acting = Acting {
+                model: &inference,
+                observations: &self.state.observations,
+                deterministic: false,
+                uniform_k,
+                temperature: self.config.train.action_space.sampler.temperature,
+            };
+            let mut all = Rollout::default();
+            let episodes_per_env = (self.ppo.rollout_steps.max(1)).div_ceil(self.learner.episode_steps);
+            for e in 0..episodes_per_env {
+                let seeds: Vec<u64> = seeds.iter().map(|s| s.wrapping_add(u64::from(e))).collect();
+                let r = run_episodes(&mut self.learner, &seeds, &acting, &mut rng)?;
+                all.trajectories.extend(r.trajectories);
+                all.candidates_drawn += r.candidates_drawn;
+                all.candidates_valid += r.candidates_valid;
+                all.no_valid_contact += r.no_valid_contact;
+                all.nan_resets += r.nan_resets;
+                all.workspace_resets += r.workspace_resets;
+                all.env_steps += r.env_steps;
+            }
+            all
+        };
+        let batch = self.batch(&rollout);
+        let hyper = Hyper {
+            learning_rate: self.ppo.learning_rate,
+            clip: self.ppo.clip as f32,
+            epochs: self.ppo.epochs as usize,
+            minibatches: self.ppo.minibatches as usize,
+            value_coef: self.ppo.value_coef as f32,
+            entropy_coef: self.ppo.entropy_coef as f32,
+            max_grad_norm: self.ppo.max_grad_norm as f32,
+        };
+        let model = self.model.clone();
+        let (model, stats) = update(
+            model,
+            &mut self.optimizer,
+            &batch,
+            &hyper,
+            &mut rng,
+            &self.device,
+        );
+        self.model = model;
+        // The statistics move after the update, so that the rollout and its update saw the same.
+        if self.ppo.normalize_observations {
+            let rows: Vec<Vec<f32>> = rollout
+                .trajectories
+                .iter()
+                .flat_map(|t| t.raw_observations.iter().cloned())
+                .collect();
+            self.state.observations.update(&rows);
+        }
+        if self.ppo.normalize_rewards {
+            let episodes: Vec<Vec<f32>> = rollout
+                .trajectories
+                .iter()
+                .map(|t| t.rewards.clone())
+                .collect();
+            self.state.rewards.update(&episodes);
+        }
+        let episodes = rollout.trajectories.len();
+        self.state.rng = rng.state();
+        self.state.iteration += 1;
+        self.state.env_steps += rollout.env_steps as u64;
+        self.state.episodes += episodes as u64;
+        self.state.wall_s += started.elapsed().as_secs_f64();
+        let success_rate = rollout.successes() as f64 / episodes.max(1) as f64;
+        self.state.last_success_rate = success_rate;
+        Ok(IterationMetrics {
+            iteration: self.state.iteration,
+            wall_s: self.state.wall_s,
+            env_steps: self.state.env_steps,
+            episodes: self.state.episodes,
+            success_rate,
+            mean_return: rollout.mean_return(),
+            update: stats,
+            candidates_sampled: rollout.candidates_drawn,
+            candidates_valid: rollout.candidates_valid,
+            no_valid_contact: rollout.no_valid_contact,
+            nan_resets: rollout.nan_resets,
+            workspace_resets: rollout.workspace_resets,
+            uniform_k,
+        })
+    }
+
+    /// The rollout as PPO samples, rewards scaled, advantages by GAE per episode.
+    fn batch(&self, rollout: &Rollout) -> Batch {
+        let scale = if self.ppo.normalize_rewards {
+            self.state.rewards.scale()
+        } else {
+            1.0
+        };
+        let mut batch = Batch {
+            observation_size: self.learner.observation_size,
+            action_size: self.learner.action_size,
+            ..Batch::default()
+        };
+        for t in &rollout.trajectories {
+            if t.rewards.is_empty() {
+                continue;
+            }
+            let rewards: Vec<f32> = t.rewards.iter().map(|r| r * scale).collect();
+            let bootstrap = if t.terminal { 0.0 } else { t.bootstrap };
+            let (advantages, returns) = gae(
+                &rewards,
+                &t.values,
+                bootstrap,
+                self.ppo.gamma as f32,
+                self.ppo.gae_lambda as f32,
+            );
+            batch.observations.extend(t.observations.iter().flatten());
+            batch.actions.extend(t.actions.iter().flatten());
+            batch.log_probs.extend(&t.log_probs);
+            batch.advantages.extend(advantages);
+            batch.returns.extend(returns);
+        }
+        batch
+    }
+
+    /// Writes the checkpoint (networks, optimiser, normalisers, generator, counters) atomically.
+    pub fn checkpoint(&self) -> Result<(), TrainError> {
+        save_checkpoint(&self.run_dir, &self.model, &self.optimizer, &self.state)
+    }
+
+    /// Trains until the success rate reaches the plan's threshold, the time limit, or
+    /// `max_iterations`; appends to `metrics.csv` and checkpoints every `checkpoint_every`
+    /// iterations and at the end.
+    pub fn run(&mut self, options: &TrainOptions) -> Result<TrainOutcome, TrainError> {
+        let metrics_path = self.run_dir.join("metrics.csv");
+        let mut metrics = open_metrics(&metrics_path, self.state.iteration)?;
+        let threshold = self.config.train.success_threshold;
+        let every = u64::from(self.config.train.checkpoint_every.max(1));
+        let mut reached = self.state.iteration > 0 && self.state.last_success_rate >= threshold;
+        while !reached && self.state.wall_s < options.time_limit_s {
+            if options
+                .max_iterations
+                .is_some_and(|m| self.state.iteration >= m)
+            {
+                break;
+            }
+            let m = self.iterate()?;
+            writeln!(metrics, "{}", m.csv()).map_err(io("write", &metrics_path))?;
+            metrics.flush().map_err(io("write", &metrics_path))?;
+            reached = m.success_rate >= threshold;
+            if options.progress {
+                progress_line(&m, options.time_limit_s, threshold);
+            }
+            if self.state.iteration % every == 0 || reached {
+                self.checkpoint()?;
+            }
+        }
+        self.checkpoint()?;
+        if options.progress {
+            eprintln!();
+        }
+        Ok(TrainOutcome {
+            iterations: self.state.iteration,
+            env_steps: self.state.env_steps,
+            wall_s: self.state.wall_s,
+            success_rate: self.state.last_success_rate,
+            reached_threshold: reached,
+        })
+    }
+}
+
+fn progress_line(m: &IterationMetrics, limit: f64, threshold: f64) {
+    let width = 24usize;
+    let filled = ((m.wall_s / limit.max(1e-9)).clamp(0.0, 1.0) * width as f64) as usize;
+    let bar: String = "█".repeat(filled) + &"·".repeat(width - filled);
+    eprint!(
+        "\r{bar} {:>6.1}/{:.0} s  it {:>4}  {:>9} steps  success {:>5.1}% (goal {:.0}%)  return {:>8.3}  valid {:>5.1}%   ",
+        m.wall_s,
+        limit,
+        m.iteration,
+        m.env_steps,
+        m.success_rate * 100.0,
+        threshold * 100.0,
+        m.mean_return,
+        100.0 * m.candidates_valid as f64 / m.candidates_sampled.max(1) as f64,
+    );
+}
+
+/// Opens `metrics.csv` for appending after keeping its header and the rows of iterations up to
+/// `iteration` (what a resumed run has not redone).
+fn open_metrics(path: &Path, iteration: u64) -> Result<fs::File, TrainError> {
+    let mut kept = vec![METRICS_COLUMNS.to_string()];
+    if iteration > 0
+        && let Ok(text) = fs::read_to_string(path)
+    {
+        kept.extend(
+            text.lines()
+                .skip(1)
+                .filter(|line| {
+                    line.split(',')
+                        .next()
+                        .and_then(|v| v.parse::<u64>().ok())
+                        .is_some_and(|i| i <= iteration)
+                })
+                .map(str::to_string),
+        );
+    }
+    write_atomic(path, (kept.join("\n") + "\n").as_bytes())?;
+    fs::OpenOptions::new()
+        .append(true)
+        .open(path)
+        .map_err(io("open", path))
+}
+
+/// Writes `bytes` to `path` by a temporary file in the same directory and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
+    let tmp = path.with_extension("tmp");
+    {
+        let mut file = fs::File::create(&tmp).map_err(io("create", &tmp))?;
+        file.write_all(bytes).map_err(io("write", &tmp))?;
+        file.sync_all().map_err(io("write", &tmp))?;
+    }
+    fs::rename(&tmp, path).map_err(io("rename", &tmp))
+}
+
+pub fn checkpoint_dir(run_dir: &Path) -> PathBuf {
+    run_dir.join("checkpoint")
+}
+
+fn save_checkpoint(
+    run_dir: &Path,
+    model: &ActorCritic,
+    optimizer: &ModuleOptimizer,
+    state: &TrainState,
+) -> Result<(), TrainError> {
+    let dir = checkpoint_dir(run_dir);
+    let tmp = run_dir.join("checkpoint.tmp");
+    let old = run_dir.join("checkpoint.old");
+    let _ = fs::remove_dir_all(&tmp);
+    fs::create_dir_all(&tmp).map_err(io("create", &tmp))?;
+    let record = |e: burn::store::RecordError| TrainError::Checkpoint {
+        path: tmp.clone(),
+        reason: e.to_string(),
+    };
+    let model_bytes = model.clone().into_record().into_bytes().map_err(record)?;
+    let optimizer_bytes = optimizer.into_bytes().map_err(record)?;
+    let state_json = serde_json::to_vec_pretty(state).map_err(|e| TrainError::Checkpoint {
+        path: tmp.clone(),
+        reason: e.to_string(),
+    })?;
+    for (name, bytes) in [
+        ("model.bpk", &model_bytes[..]),
+        ("optimizer.bpk", &optimizer_bytes[..]),
+        ("state.json", &state_json[..]),
+    ] {
+        let path = tmp.join(name);
+        let mut file = fs::File::create(&path).map_err(io("create", &path))?;
+        file.write_all(bytes).map_err(io("write", &path))?;
+        file.sync_all().map_err(io("write", &path))?;
+    }
+    // checkpoint → checkpoint.old, checkpoint.tmp → checkpoint: a crash in between leaves
+    // checkpoint.old, which `load` falls back to.
+    let _ = fs::remove_dir_all(&old);
+    if dir.exists() {
+        fs::rename(&dir, &old).map_err(io("rename", &dir))?;
+    }
+    fs::rename(&tmp, &dir).map_err(io("rename", &tmp))?;
+    let _ = fs::remove_dir_all(&old);
+    Ok(())
+}
+
+/// Loads the checkpoint of `dir` (or the `.old` one a crash left) into `model` and `optimizer`.
+pub fn load_checkpoint(
+    dir: &Path,
+    model: ActorCritic,
+    optimizer: ModuleOptimizer,
+) -> Result<(ActorCritic, ModuleOptimizer, TrainState), TrainError> {
+    let dir = if dir.join("state.json").exists() {
+        dir.to_path_buf()
+    } else {
+        dir.with_file_name("checkpoint.old")
+    };
+    let bad = |reason: String| TrainError::Checkpoint {
+        path: dir.clone(),
+        reason,
+    };
+    let read = |name: &str| fs::read(dir.join(name)).map_err(|e| bad(format!("{name}: {e}")));
+    let state: TrainState = serde_json::from_slice(&read("state.json")?)
+        .map_err(|e| bad(format!("state.json: {e}")))?;
+    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(read("model.bpk")?))
+        .map_err(|e| bad(format!("model.bpk: {e}")))?;
+    let model = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        model.load_record(record)
+    }))
+    .map_err(|_| bad("model.bpk does not fit this task's networks".into()))?;
+    let optimizer = optimizer
+        .from_bytes(Bytes::from_bytes_vec(read("optimizer.bpk")?))
+        .map_err(|e| bad(format!("optimizer.bpk: {e}")))?;
+    Ok((model, optimizer, state))
+}
+
+/// Loads only the networks and the observation statistics (evaluation).
+pub fn load_policy(
+    run_dir: &Path,
+    config: &EnvConfig,
+    observation_size: usize,
+    action_size: usize,
+) -> Result<(ActorCritic, TrainState), TrainError> {
+    let ppo = config.train.ppo.clone().unwrap_or_else(default_ppo);
+    let hidden: Vec<usize> = ppo.hidden.iter().map(|&h| h.max(1) as usize).collect();
+    let device = training_device();
+    let model = ActorCritic::new(
+        observation_size,
+        action_size,
+        &hidden,
+        INITIAL_LOG_STD,
+        0,
+        &device,
+    );
+    let (model, _, state) = load_checkpoint(
+        &checkpoint_dir(run_dir),
+        model,
+        AdamConfig::new().init(),
+    )?;
+    Ok((model, state))
+}

@@ -1,0 +1,306 @@
+//! `zerobot train` and `zerobot eval`: PPO with the contact action space into a run directory,
+//! and the paper's evaluation of a run.
+//!
+//! A run directory holds `run.json` (task, variant, seed, git revision, where the plan and its
+//! assets are), `plan.json` (the plan it ran), `metrics.csv`, `checkpoint/` and, at the end,
+//! `eval.json`.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use serde::{Deserialize, Serialize};
+use zerobot_compiler::Plan;
+use zerobot_compiler::plan::ObjectMesh;
+use zerobot_runtime::EnvConfig;
+use zerobot_runtime::learn::episodes::Learner;
+use zerobot_runtime::learn::eval::{EvalResult, evaluate};
+use zerobot_runtime::learn::train::{
+    TrainError, TrainOptions, Trainer, load_policy, write_atomic,
+};
+
+use crate::cli::PathFlags;
+use crate::commands::prepare;
+
+#[derive(Debug, clap::Args)]
+pub struct TrainArgs {
+    /// The task file (not with --resume).
+    #[arg(required_unless_present = "resume", conflicts_with = "resume")]
+    pub task: Option<PathBuf>,
+    /// The plan variant to train.
+    #[arg(long, default_value = "zerobot")]
+    pub variant: String,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The run directory. Default: runs/<task>-<variant>-s<seed>.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Wall-clock budget in seconds. Default: the task's `training.time_limit_s` (400).
+    #[arg(long)]
+    pub time_limit: Option<f64>,
+    /// Continue the run in RUN_DIR from its last checkpoint.
+    #[arg(long, value_name = "RUN_DIR")]
+    pub resume: Option<PathBuf>,
+    /// Parallel envs instead of the task's `training.envs`.
+    #[arg(long)]
+    pub envs: Option<usize>,
+    /// Stop after this many PPO iterations.
+    #[arg(long)]
+    pub max_iterations: Option<u64>,
+    /// Episodes per env of the final evaluation (0: none).
+    #[arg(long, default_value_t = 2)]
+    pub eval_episodes: usize,
+    /// Where the plan and its assets are built. Default: build/<task name>.
+    #[arg(long)]
+    pub build_dir: Option<PathBuf>,
+    #[command(flatten)]
+    pub path_flags: PathFlags,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OnMesh {
+    /// The mesh the policy was trained on.
+    Trained,
+    /// The task's reference mesh (fitted to the view like the others): train on the generated
+    /// mesh, test on the true one.
+    Reference,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// A run directory written by `zerobot train`.
+    pub run_dir: PathBuf,
+    #[arg(long, default_value_t = 256)]
+    pub envs: usize,
+    /// Episodes per env.
+    #[arg(long, default_value_t = 10)]
+    pub episodes: usize,
+    #[arg(long, value_enum, default_value_t = OnMesh::Trained)]
+    pub on_mesh: OnMesh,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `run.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct RunInfo {
+    task: String,
+    variant: String,
+    seed: u64,
+    git_revision: String,
+    /// The directory of the plan the run was built from (its assets are there).
+    plan_dir: PathBuf,
+    time_limit_s: f64,
+    envs: Option<usize>,
+}
+
+fn git_revision() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+fn fail(message: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {message}");
+    ExitCode::FAILURE
+}
+
+fn read_run(run_dir: &Path) -> Result<(RunInfo, Plan), String> {
+    let info_path = run_dir.join("run.json");
+    let text = std::fs::read_to_string(&info_path)
+        .map_err(|e| format!("{}: {e} (is this a run directory?)", info_path.display()))?;
+    let info: RunInfo =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", info_path.display()))?;
+    let plan_path = run_dir.join("plan.json");
+    let text = std::fs::read_to_string(&plan_path)
+        .map_err(|e| format!("{}: {e}", plan_path.display()))?;
+    let plan: Plan =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", plan_path.display()))?;
+    Ok((info, plan))
+}
+
+pub fn train(args: &TrainArgs) -> ExitCode {
+    let (info, plan, run_dir, resume) = if let Some(run_dir) = &args.resume {
+        match read_run(run_dir) {
+            Ok((mut info, plan)) => {
+                if let Some(limit) = args.time_limit {
+                    info.time_limit_s = limit;
+                }
+                (info, plan, run_dir.clone(), true)
+            }
+            Err(message) => return fail(message),
+        }
+    } else {
+        let Some(task) = &args.task else {
+            return fail("give a task file or --resume RUN_DIR");
+        };
+        let prepared = match prepare(
+            task,
+            args.build_dir.as_deref(),
+            &args.variant,
+            &args.path_flags,
+        ) {
+            Ok(p) => p,
+            Err(code) => return code,
+        };
+        let name = prepared.plan.task.name.clone();
+        let run_dir = args.output.clone().unwrap_or_else(|| {
+            PathBuf::from("runs").join(format!("{name}-{}-s{}", args.variant, args.seed))
+        });
+        if run_dir.join("checkpoint").exists() {
+            return fail(format!(
+                "{} already holds a run; continue it with `zerobot train --resume {}` or choose another -o",
+                run_dir.display(),
+                run_dir.display()
+            ));
+        }
+        if let Err(e) = std::fs::create_dir_all(&run_dir) {
+            return fail(format!("cannot create {}: {e}", run_dir.display()));
+        }
+        let plan_dir = std::fs::canonicalize(&prepared.plan_dir).unwrap_or(prepared.plan_dir);
+        let info = RunInfo {
+            task: task.display().to_string(),
+            variant: args.variant.clone(),
+            seed: args.seed,
+            git_revision: git_revision(),
+            plan_dir,
+            time_limit_s: args
+                .time_limit
+                .unwrap_or(prepared.config.train.time_limit_s),
+            envs: args.envs,
+        };
+        let plan_json = zerobot_compiler::plan_json(&prepared.plan);
+        let info_json = serde_json::to_string_pretty(&info).unwrap_or_default() + "\n";
+        for (name, bytes) in [
+            ("plan.json", plan_json.as_bytes()),
+            ("run.json", info_json.as_bytes()),
+        ] {
+            if let Err(e) = write_atomic(&run_dir.join(name), bytes) {
+                return fail(e);
+            }
+        }
+        (info, prepared.plan, run_dir, false)
+    };
+    let config = match EnvConfig::from_plan(&plan, &info.plan_dir, &info.variant) {
+        Ok(c) => c,
+        Err(e) => return fail(e),
+    };
+    let options = TrainOptions {
+        seed: info.seed,
+        time_limit_s: info.time_limit_s,
+        max_iterations: args.max_iterations,
+        envs: args.envs.or(info.envs),
+        threads: None,
+        progress: true,
+    };
+    let made = if resume {
+        Trainer::resume(&config, &info.variant, &run_dir, &options)
+    } else {
+        Trainer::new(&config, &info.variant, &run_dir, &options)
+    };
+    let mut trainer = match made {
+        Ok(t) => t,
+        Err(e) => return fail(e),
+    };
+    eprintln!(
+        "training {} ({}), seed {}, {} envs, {} s budget → {}",
+        plan.task.name,
+        info.variant,
+        info.seed,
+        trainer.learner.num_envs(),
+        info.time_limit_s,
+        run_dir.display()
+    );
+    let outcome = match trainer.run(&options) {
+        Ok(o) => o,
+        Err(e) => return fail(e),
+    };
+    println!(
+        "{}: {} after {} iterations, {} env steps, {:.1} s (last success rate {:.1}%, threshold {:.0}%)",
+        plan.task.name,
+        if outcome.reached_threshold {
+            "reached the success threshold"
+        } else {
+            "stopped at the budget"
+        },
+        outcome.iterations,
+        outcome.env_steps,
+        outcome.wall_s,
+        outcome.success_rate * 100.0,
+        config.train.success_threshold * 100.0
+    );
+    if args.eval_episodes > 0 {
+        let result = match run_eval(&run_dir, &trainer.learner.num_envs(), args.eval_episodes, OnMesh::Trained, 0) {
+            Ok(r) => r,
+            Err(e) => return fail(e),
+        };
+        let text = serde_json::to_string_pretty(&result).unwrap_or_default() + "\n";
+        if let Err(e) = write_atomic(&run_dir.join("eval.json"), text.as_bytes()) {
+            return fail(e);
+        }
+        println!("{}", eval_line(&result));
+    }
+    ExitCode::SUCCESS
+}
+
+fn eval_line(r: &EvalResult) -> String {
+    format!(
+        "evaluation: success {:.1}% (95% CI {:.1}–{:.1}%) over {} episodes, mean return {:.3}",
+        r.success_rate * 100.0,
+        r.ci95_low * 100.0,
+        r.ci95_high * 100.0,
+        r.episodes,
+        r.mean_return
+    )
+}
+
+fn run_eval(
+    run_dir: &Path,
+    envs: &usize,
+    episodes: usize,
+    on_mesh: OnMesh,
+    seed: u64,
+) -> Result<EvalResult, String> {
+    let (info, plan) = read_run(run_dir)?;
+    let trained = EnvConfig::from_plan(&plan, &info.plan_dir, &info.variant).map_err(|e| e.to_string())?;
+    let mut config = trained.clone();
+    if on_mesh == OnMesh::Reference {
+        let reference = plan
+            .variants
+            .iter()
+            .find(|v| matches!(v.sim.object.mesh, ObjectMesh::Reference { .. }) && v.sim.object.assets.is_some())
+            .ok_or_else(|| {
+                "the plan has no reference-mesh variant with assets (the task needs `object.mesh.reference` and the oracle_mesh baseline)".to_string()
+            })?;
+        config.sim.object = reference.sim.object.clone();
+    }
+    let mut learner = Learner::new(&config, (*envs).max(1), None).map_err(|e| e.to_string())?;
+    let (model, state) = load_policy(run_dir, &trained, learner.observation_size, learner.action_size)
+        .map_err(|e: TrainError| e.to_string())?;
+    let model = burn::module::Module::valid(&model);
+    evaluate(&mut learner, &model, &state.observations, episodes.max(1), seed).map_err(|e| e.to_string())
+}
+
+pub fn eval(args: &EvalArgs) -> ExitCode {
+    if args.envs == 0 || args.episodes == 0 {
+        eprintln!("error: --envs and --episodes must be at least 1");
+        return ExitCode::from(2);
+    }
+    match run_eval(&args.run_dir, &args.envs, args.episodes, args.on_mesh, args.seed) {
+        Ok(result) => {
+            if args.json {
+                println!("{}", serde_json::to_string(&result).unwrap_or_default());
+            } else {
+                println!("{}", eval_line(&result));
+            }
+            ExitCode::SUCCESS
+        }
+        Err(message) => fail(message),
+    }
+}
