@@ -2,9 +2,10 @@
 //! sampled uniformly by area on the object's mesh in its current pose, oriented by the surface
 //! normal, filtered for collisions with batched parry queries.
 //!
-//! - **push**: the gripper closed, its approach axis (palm +z) along the inward normal, the
-//!   fingertips [`PUSH_STANDOFF`] outside the surface plus the plan's contact margin, a random
-//!   roll about the approach axis.
+//! - **push**: the gripper closed, its approach axis (palm +z) along the inward normal tilted by
+//!   a random angle up to [`MAX_PUSH_TILT`] towards the world's down, the fingertips
+//!   [`PUSH_STANDOFF`] plus the plan's contact margin short of the point along that axis, a
+//!   random roll about it.
 //! - **grasp**: the gripper open, its closing axis (palm +y) along the normal, so that the
 //!   fingers span the object between the sampled point and the opposite surface found by a ray
 //!   cast through the mesh; the tool centre point at their midpoint; the approach axis random in
@@ -25,6 +26,10 @@ use crate::state::State;
 /// Gap between the fingertips of a push candidate and the surface, before the plan's contact
 /// margin is added, metres: the teleport margin plus a little.
 pub const PUSH_STANDOFF: f32 = 0.003;
+/// The largest tilt of a push's approach from the inward normal towards the world's down,
+/// radians: a parallel-jaw hand pushing the side of a low object has to come from above, or its
+/// palm hits the table.
+pub const MAX_PUSH_TILT: f32 = 1.05;
 
 /// A contact type a stage may allow.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -89,6 +94,8 @@ pub struct ContactSampler {
     tip_beyond_tcp: f32,
     /// The widest object span the open gripper straddles, metres.
     max_span: f32,
+    /// How far the closed fingers reach sideways from the approach axis, metres.
+    finger_radius: f32,
 }
 
 impl ContactSampler {
@@ -115,6 +122,20 @@ impl ContactSampler {
             .map(|(pose, shape)| shape.compute_aabb(pose).maxs.z)
             .fold(palm_from_tcp.translation.z, f32::max)
             - palm_from_tcp.translation.z;
+        let finger_radius = (0..2)
+            .flat_map(|f| {
+                let world_from_finger = gripper.world_from_finger(&Pose::IDENTITY, f, closed);
+                gripper.fingers[f]
+                    .shapes
+                    .iter()
+                    .map(move |(p, s)| s.compute_aabb(&(world_from_finger * *p)))
+            })
+            .map(|aabb| {
+                let x = aabb.mins.x.abs().max(aabb.maxs.x.abs()) - palm_from_tcp.translation.x;
+                let y = aabb.mins.y.abs().max(aabb.maxs.y.abs()) - palm_from_tcp.translation.y;
+                (x * x + y * y).sqrt()
+            })
+            .fold(0.0f32, f32::max);
         let open = gripper.open_value();
         let max_span = 2.0 * (open - closed) - 2.0 * crate::env::TELEPORT_MARGIN;
         ContactSampler {
@@ -127,6 +148,7 @@ impl ContactSampler {
             contact_margin: scene.config.train.action_space.sampler.contact_margin as f32,
             tip_beyond_tcp,
             max_span,
+            finger_radius,
         }
     }
 
@@ -174,15 +196,18 @@ impl ContactSampler {
                 continue;
             };
             let roll = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI) as f32;
-            let pose = match kind {
-                ContactKind::Push => Some(self.push_pose(local_point, local_normal, roll)),
-                ContactKind::Grasp => {
-                    let down = world_from_object.rotation.inverse() * -Vector::Z;
-                    self.grasp_pose(local_point, local_normal, roll, down)
-                }
+            let tilt = rng.uniform(0.0, f64::from(MAX_PUSH_TILT)) as f32;
+            let Some(world_from_tcp) = self.candidate_tcp(
+                &world_from_object,
+                kind,
+                local_point,
+                local_normal,
+                roll,
+                tilt,
+            )
+            else {
+                continue;
             };
-            let Some(tcp_in_object) = pose else { continue };
-            let world_from_tcp = world_from_object * tcp_in_object;
             let world_from_palm = world_from_tcp * context.scene.gripper.palm_from_tcp.inverse();
             if !in_workspace(context, world_from_tcp.translation) {
                 continue;
@@ -209,14 +234,47 @@ impl ContactSampler {
         sampled
     }
 
-    /// The tool centre point of a push at `point` (object frame): approach along −normal.
-    fn push_pose(&self, point: Vector, normal: Vector, roll: f32) -> Pose {
-        let approach = -normal;
+    /// The tool centre point (world frame) of a `kind` contact at `local_point` with outward
+    /// `local_normal` (object frame), `angle` the roll (push) or approach angle (grasp); `None`
+    /// when no grasp spans the object there.
+    pub fn candidate_tcp(
+        &self,
+        world_from_object: &Pose,
+        kind: ContactKind,
+        local_point: Vector,
+        local_normal: Vector,
+        angle: f32,
+        tilt: f32,
+    ) -> Option<Pose> {
+        let down = world_from_object.rotation.inverse() * -Vector::Z;
+        let tcp_in_object = match kind {
+            ContactKind::Push => Some(self.push_pose(local_point, local_normal, angle, tilt, down)),
+            ContactKind::Grasp => self.grasp_pose(local_point, local_normal, angle, down),
+        }?;
+        Some(*world_from_object * tcp_in_object)
+    }
+
+    /// The tool centre point of a push at `point` (object frame): approach along −normal, turned
+    /// by `tilt` towards the world's down (`down`, object frame) but never past it.
+    fn push_pose(&self, point: Vector, normal: Vector, roll: f32, tilt: f32, down: Vector) -> Pose {
+        let inward = -normal;
+        let towards = down - inward * inward.dot(down);
+        let (approach, tilt) = match towards.try_normalize() {
+            Some(perp) => {
+                let tilt = tilt.min(inward.dot(down).clamp(-1.0, 1.0).acos());
+                ((inward * tilt.cos() + perp * tilt.sin()).normalize(), tilt)
+            }
+            None => (inward, 0.0),
+        };
         let rotation = (Rotation::from_axis_angle(approach, roll)
             * Rotation::from_rotation_arc(Vector::Z, approach))
         .normalize();
-        let standoff = self.tip_beyond_tcp + PUSH_STANDOFF + self.contact_margin;
-        Pose::from_parts(point + normal * standoff, rotation)
+        // A tilted finger's edge comes closer to the surface than its tip's centre.
+        let standoff = self.tip_beyond_tcp
+            + PUSH_STANDOFF
+            + self.contact_margin
+            + self.finger_radius * tilt.sin();
+        Pose::from_parts(point - approach * standoff, rotation)
     }
 
     /// The tool centre point of a grasp at `point` (object frame; `down` is the world's −z in

@@ -30,7 +30,7 @@ use zerobot_compiler::plan::{Algorithm, PpoConfig};
 /// The policy's initial log standard deviation (σ ≈ 0.37 of the step limit).
 pub const INITIAL_LOG_STD: f32 = -1.0;
 /// The columns of `metrics.csv`, in order.
-pub const METRICS_COLUMNS: &str = "iteration,wall_s,env_steps,episodes,success_rate,mean_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,candidates_sampled,candidates_valid,no_valid_contact,nan_resets,workspace_resets,uniform_k";
+pub const METRICS_COLUMNS: &str = "iteration,wall_s,env_steps,episodes,success_rate,mean_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,candidates_sampled,candidates_valid,no_valid_contact,nan_resets,workspace_resets,uniform_k,rollout_s,update_s";
 
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
@@ -123,13 +123,16 @@ pub struct IterationMetrics {
     pub nan_resets: usize,
     pub workspace_resets: usize,
     pub uniform_k: f64,
+    /// Wall time of the iteration's episodes and of its PPO update.
+    pub rollout_s: f64,
+    pub update_s: f64,
 }
 
 impl IterationMetrics {
     fn csv(&self) -> String {
         let u = &self.update;
         format!(
-            "{},{:.3},{},{},{:.4},{:.5},{:.6},{:.6},{:.5},{:.6},{:.4},{:.5},{},{},{},{},{},{:.3}",
+            "{},{:.3},{},{},{:.4},{:.5},{:.6},{:.6},{:.5},{:.6},{:.4},{:.5},{},{},{},{},{},{:.3},{:.3},{:.3}",
             self.iteration,
             self.wall_s,
             self.env_steps,
@@ -147,7 +150,9 @@ impl IterationMetrics {
             self.no_valid_contact,
             self.nan_resets,
             self.workspace_resets,
-            self.uniform_k
+            self.uniform_k,
+            self.rollout_s,
+            self.update_s
         )
     }
 }
@@ -308,6 +313,7 @@ impl Trainer {
             }
             all
         };
+        let rollout_s = started.elapsed().as_secs_f64();
         let batch = self.batch(&rollout);
         let hyper = Hyper {
             learning_rate: self.ppo.learning_rate,
@@ -328,6 +334,7 @@ impl Trainer {
             &self.device,
         );
         self.model = model;
+        let update_s = started.elapsed().as_secs_f64() - rollout_s;
         // The statistics move after the update, so that the rollout and its update saw the same.
         if self.ppo.normalize_observations {
             let rows: Vec<Vec<f32>> = rollout
@@ -367,6 +374,8 @@ impl Trainer {
             nan_resets: rollout.nan_resets,
             workspace_resets: rollout.workspace_resets,
             uniform_k,
+            rollout_s,
+            update_s,
         })
     }
 

@@ -1,0 +1,28 @@
+#[path = "../tests/common/mod.rs"]
+mod common;
+use std::collections::BTreeMap;
+use zerobot_runtime::contact::{ContactKind, ContactSampler};
+use zerobot_runtime::env::{Env, EnvContext};
+use zerobot_runtime::math::SplitMix64;
+
+fn main() {
+    let config = common::slide_bowl();
+    let context = EnvContext::new(&config).unwrap();
+    let env = Env::new(&context, 0);
+    let sampler = ContactSampler::new(&context);
+    let pose = env.world.object_pose(&context.scene);
+    let mut rng = SplitMix64::new(1);
+    for kind in [ContactKind::Push, ContactKind::Grasp] {
+        let mut roles: BTreeMap<String, usize> = BTreeMap::new();
+        for _ in 0..2000 {
+            let (p, n) = sampler.surface_point(&mut rng).unwrap();
+            let roll = rng.uniform(-3.14, 3.14) as f32;
+            let Some(tcp) = sampler.candidate_tcp(&pose, kind, p, n, roll, rng.uniform(0.0, 1.05) as f32) else { *roles.entry("none".into()).or_default() += 1; continue };
+            let palm = tcp * context.scene.gripper.palm_from_tcp.inverse();
+            let q = if kind.open() { context.scene.gripper.open_value() } else { context.scene.gripper.closed_value() };
+            let r = env.first_obstacle_near(&context, &palm, q);
+            *roles.entry(format!("{r:?} n.z>{}", (pose.rotation * n).z > 0.5)).or_default() += 1;
+        }
+        println!("{kind:?}: {roles:?}");
+    }
+}

@@ -1,0 +1,301 @@
+//! The learning side: the contact sampler's geometry, PPO on an analytic problem, resume and
+//! evaluation determinism. Learning the paper's tasks at full size is a benchmark
+//! (docs/benchmarks.md), not a test.
+
+mod common;
+
+use burn::module::Module;
+use burn::optim::AdamConfig;
+use zerobot_compiler::plan::{PpoConfig, StageConfig};
+use zerobot_runtime::contact::{ContactKind, ContactSampler, MAX_PUSH_TILT};
+use zerobot_runtime::env::{Env, EnvContext};
+use zerobot_runtime::learn::episodes::Learner;
+use zerobot_runtime::learn::eval::evaluate;
+use zerobot_runtime::learn::net::{ActorCritic, host, matrix};
+use zerobot_runtime::learn::ppo::{Batch, Hyper, gae, gaussian_log_prob, update};
+use zerobot_runtime::learn::train::{TrainOptions, Trainer, training_device};
+use zerobot_runtime::math::SplitMix64;
+use zerobot_runtime::{EnvConfig, Vector};
+
+/// slide_bowl with a short push stage and small networks: what the loop tests run.
+fn small_config(stage: &[&str]) -> EnvConfig {
+    let mut config = common::slide_bowl();
+    config.train.episode_steps = 4;
+    config.train.checkpoint_every = 1;
+    config.train.action_space.stages = vec![StageConfig {
+        name: "contact".into(),
+        contacts: stage.iter().map(|s| s.to_string()).collect(),
+        policy_steps: 4,
+    }];
+    config.train.action_space.sampler.candidates = 16;
+    config.train.ppo = Some(PpoConfig {
+        learning_rate: 1e-3,
+        gamma: 0.99,
+        gae_lambda: 0.95,
+        clip: 0.2,
+        rollout_steps: 4,
+        epochs: 2,
+        minibatches: 2,
+        value_coef: 0.5,
+        entropy_coef: 0.0,
+        max_grad_norm: 0.5,
+        hidden: vec![16, 16],
+        normalize_observations: true,
+        normalize_rewards: true,
+    });
+    config
+}
+
+#[test]
+fn surface_points_are_uniform_by_area() {
+    let config = common::slide_bowl();
+    let context = EnvContext::new(&config).expect("scene");
+    let sampler = ContactSampler::new(&context);
+    let mesh = &context.scene.object_surface;
+    // The area-weighted centroid of the surface, exactly.
+    let (mut weighted, mut area) = (Vector::ZERO, 0.0f32);
+    for t in &mesh.triangles {
+        let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
+        let tri_area = (b - a).cross(c - a).length() * 0.5;
+        weighted += (a + b + c) / 3.0 * tri_area;
+        area += tri_area;
+    }
+    let expected = weighted / area;
+    let mut rng = SplitMix64::new(3);
+    let n = 40_000;
+    let mut mean = Vector::ZERO;
+    let mut above = 0usize;
+    for _ in 0..n {
+        let (p, _) = sampler.surface_point(&mut rng).expect("a surface");
+        mean += p / n as f32;
+        above += usize::from(p.z > expected.z);
+    }
+    assert!(
+        (mean - expected).length() < 1.5e-3,
+        "sampled mean {mean:?} vs area centroid {expected:?}"
+    );
+    // A wrong sampler (uniform over triangles, or over vertices) moves the mean by centimetres
+    // on this mesh; the half above the centroid's height is neither empty nor everything.
+    assert!(above > n / 10 && above < n * 9 / 10);
+}
+
+#[test]
+fn candidates_are_collision_free_and_of_the_stage_types() {
+    let config = common::slide_bowl();
+    let context = EnvContext::new(&config).expect("scene");
+    let env = Env::new(&context, 5);
+    let sampler = ContactSampler::new(&context);
+    let gripper = &context.scene.gripper;
+    let mut rng = SplitMix64::new(9);
+    for kinds in [
+        vec![ContactKind::Push],
+        vec![ContactKind::Grasp],
+        vec![ContactKind::Push, ContactKind::Grasp],
+    ] {
+        let sampled = sampler.sample(&env, &context, &kinds, 400, &mut rng);
+        assert_eq!(sampled.drawn, 400);
+        assert!(
+            sampled.candidates.len() >= 10,
+            "{kinds:?}: only {} valid of 400",
+            sampled.candidates.len()
+        );
+        let mut seen = Vec::new();
+        for c in &sampled.candidates {
+            assert!(kinds.contains(&c.kind), "{:?} not in {kinds:?}", c.kind);
+            if !seen.contains(&c.kind) {
+                seen.push(c.kind);
+            }
+            let q = if c.kind.open() {
+                gripper.open_value()
+            } else {
+                gripper.closed_value()
+            };
+            assert_eq!(
+                env.first_obstacle_near(&context, &c.world_from_palm, q),
+                None,
+                "a returned candidate touches something"
+            );
+            let mut copy = Env::new(&context, 5);
+            copy.teleport_gripper(&context, c.world_from_palm, c.kind.open())
+                .expect("a valid candidate teleports");
+            let approach = c.world_from_palm.rotation * Vector::Z;
+            let closing = c.world_from_palm.rotation * Vector::Y;
+            match c.kind {
+                // The approach is the inward normal tilted down by at most MAX_PUSH_TILT.
+                ContactKind::Push => assert!(
+                    approach.dot(-c.normal) >= MAX_PUSH_TILT.cos() - 1e-3,
+                    "push approach {approach:?} vs normal {:?}",
+                    c.normal
+                ),
+                // The fingers close along the normal, and the approach is normal to it.
+                ContactKind::Grasp => {
+                    assert!(closing.dot(c.normal).abs() > 0.999);
+                    assert!(approach.dot(c.normal).abs() < 1e-3);
+                }
+            }
+        }
+        assert_eq!(seen.len(), kinds.len(), "every allowed type occurs");
+    }
+}
+
+#[test]
+fn gae_of_a_terminal_episode_is_the_discounted_return_minus_values() {
+    let rewards = [-1.0, -0.5, 2.0];
+    let values = [0.2, -0.1, 0.4];
+    let (adv, ret) = gae(&rewards, &values, 0.0, 0.9, 1.0);
+    let g2 = 2.0;
+    let g1 = -0.5 + 0.9 * g2;
+    let g0 = -1.0 + 0.9 * g1;
+    for (i, g) in [g0, g1, g2].iter().enumerate() {
+        assert!((ret[i] - g).abs() < 1e-5 && (adv[i] - (g - values[i])).abs() < 1e-5);
+    }
+}
+
+/// A one-step problem with a known optimum: observation s ∈ [−1, 1]², reward −(a − a*(s))² per
+/// action dimension with a*(s) = (0.5·s₀ − 0.3, −0.4·s₁). PPO has to find the linear map.
+#[test]
+fn ppo_learns_an_analytic_bandit_in_seconds() {
+    let device = training_device();
+    let mut model = ActorCritic::new(2, 2, &[32, 32], -0.7, 1, &device);
+    let mut optimizer = AdamConfig::new().with_epsilon(1e-5).init();
+    let hyper = Hyper {
+        learning_rate: 3e-3,
+        clip: 0.2,
+        epochs: 4,
+        minibatches: 4,
+        value_coef: 0.5,
+        entropy_coef: 0.0,
+        max_grad_norm: 0.5,
+    };
+    let mut rng = SplitMix64::new(4);
+    let optimum = |s: &[f32]| [0.5 * s[0] - 0.3, -0.4 * s[1]];
+    let error = |model: &ActorCritic, rng: &mut SplitMix64| {
+        let obs: Vec<f32> = (0..512).map(|_| rng.uniform(-1.0, 1.0) as f32).collect();
+        let mean = host(model.valid().policy.forward(matrix(obs.clone(), 256, 2, &device)));
+        (0..256)
+            .map(|i| {
+                let a = optimum(&obs[2 * i..2 * i + 2]);
+                ((mean[2 * i] - a[0]).powi(2) + (mean[2 * i + 1] - a[1]).powi(2)).sqrt()
+            })
+            .sum::<f32>()
+            / 256.0
+    };
+    let before = error(&model, &mut rng);
+    for _ in 0..60 {
+        let inference = model.valid();
+        let n = 512;
+        let obs: Vec<f32> = (0..2 * n).map(|_| rng.uniform(-1.0, 1.0) as f32).collect();
+        let mean = host(inference.policy.forward(matrix(obs.clone(), n, 2, &device)));
+        let values = host(inference.values(matrix(obs.clone(), n, 2, &device)));
+        let log_std = host(inference.log_std.val());
+        let mut batch = Batch {
+            observation_size: 2,
+            action_size: 2,
+            observations: obs.clone(),
+            ..Batch::default()
+        };
+        for i in 0..n {
+            let m = &mean[2 * i..2 * i + 2];
+            let a: Vec<f32> = m
+                .iter()
+                .zip(&log_std)
+                .map(|(m, s)| m + s.exp() * rng.normal() as f32)
+                .collect();
+            let target = optimum(&obs[2 * i..2 * i + 2]);
+            let reward = -((a[0] - target[0]).powi(2) + (a[1] - target[1]).powi(2));
+            let (adv, ret) = gae(&[reward], &[values[i]], 0.0, 0.99, 0.95);
+            batch.log_probs.push(gaussian_log_prob(&a, m, &log_std));
+            batch.actions.extend(a);
+            batch.advantages.extend(adv);
+            batch.returns.extend(ret);
+        }
+        let (next, stats) = update(model, &mut optimizer, &batch, &hyper, &mut rng, &device);
+        assert!(stats.grad_norm.is_finite() && stats.value_loss.is_finite());
+        model = next;
+    }
+    let after = error(&model, &mut rng);
+    assert!(
+        before > 0.3 && after < 0.08,
+        "mean distance to the optimal action: {before} before, {after} after"
+    );
+}
+
+#[test]
+fn a_resumed_run_repeats_the_next_update_exactly() {
+    let config = small_config(&["push"]);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let options = TrainOptions {
+        seed: 7,
+        time_limit_s: 1e9,
+        max_iterations: None,
+        envs: Some(4),
+        threads: Some(1),
+        progress: false,
+    };
+    let mut first = Trainer::new(&config, "zerobot", dir.path(), &options).expect("trainer");
+    first.iterate().expect("iteration 1");
+    first.checkpoint().expect("checkpoint");
+    let expected = first.iterate().expect("iteration 2");
+    let expected_parameters = first.model.flat_parameters();
+
+    let mut resumed = Trainer::resume(&config, "zerobot", dir.path(), &options).expect("resume");
+    assert_eq!(resumed.state.iteration, 1);
+    let got = resumed.iterate().expect("iteration 2 again");
+    assert_eq!(got.mean_return, expected.mean_return);
+    assert_eq!(got.update, expected.update);
+    assert_eq!(resumed.model.flat_parameters(), expected_parameters);
+    // Everything but the wall clock.
+    let mut state = resumed.state.clone();
+    state.wall_s = first.state.wall_s;
+    assert_eq!(state, first.state);
+    // And the runs moved at all: the update changed the networks.
+    let fresh = Trainer::new(&config, "zerobot", dir.path(), &options).expect("trainer");
+    assert_ne!(fresh.model.flat_parameters(), expected_parameters);
+}
+
+#[test]
+fn evaluation_is_deterministic_and_uses_argmax_contacts() {
+    let config = small_config(&["push", "grasp"]);
+    let device = training_device();
+    let run = |seed: u64| {
+        let mut learner = Learner::new(&config, 4, Some(1)).expect("learner");
+        let model = ActorCritic::new(
+            learner.observation_size,
+            learner.action_size,
+            &[16, 16],
+            -1.0,
+            3,
+            &device,
+        )
+        .valid();
+        let stats = zerobot_runtime::learn::normalize::RunningMeanStd::new(learner.observation_size);
+        evaluate(&mut learner, &model, &stats, 2, seed).expect("evaluation")
+    };
+    let a = run(0);
+    assert_eq!(a, run(0));
+    assert_eq!(a.episodes, 8);
+    assert!(a.ci95_low <= a.success_rate && a.success_rate <= a.ci95_high);
+    assert_ne!(run(0).mean_return, run(1).mean_return);
+}
+
+#[test]
+fn cem_and_octree_variants_are_refused_clearly() {
+    let mut config = small_config(&["push"]);
+    config.train.algorithm = zerobot_compiler::plan::Algorithm::Cem;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let options = TrainOptions {
+        seed: 0,
+        time_limit_s: 1.0,
+        max_iterations: Some(1),
+        envs: Some(2),
+        threads: Some(1),
+        progress: false,
+    };
+    let error = Trainer::new(&config, "trajopt_rew", dir.path(), &options)
+        .err()
+        .expect("refused");
+    assert_eq!(
+        error.to_string(),
+        "variant `trajopt_rew` uses the CEM trajectory optimiser (TrajOpt-Rew), which `zerobot train` does not run yet"
+    );
+}
