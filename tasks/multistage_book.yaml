@@ -44,7 +44,7 @@ stages:
     policy_steps: 15
 
 training:
-  envs: 256
+  envs: 64
   time_limit_s: 400
   success_threshold: 0.8
 

@@ -34,14 +34,15 @@ goal:
 stages:
   - name: grasp
     contacts: [grasp]
-    policy_steps: 20
+    policy_steps: 10
 
 randomize:
   position_xy: [0.20, 0.20]
   yaw_deg: [-180, 180]
 
 training:
-  envs: 256
+  envs: 64
+  episode_steps: 20
   time_limit_s: 400
   success_threshold: 0.8
 

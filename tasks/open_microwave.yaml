@@ -41,10 +41,11 @@ goal:
 stages:
   - name: open
     contacts: [grasp, push]
-    policy_steps: 30
+    policy_steps: 10
 
 training:
-  envs: 256
+  envs: 64
+  episode_steps: 30
   time_limit_s: 400
   success_threshold: 0.8
 

@@ -34,10 +34,11 @@ goal:
 stages:
   - name: push
     contacts: [push]
-    policy_steps: 20
+    policy_steps: 10
 
 training:
-  envs: 256
+  envs: 64
+  episode_steps: 20
   time_limit_s: 400
   success_threshold: 0.8
 

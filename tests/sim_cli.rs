@@ -119,3 +119,92 @@ fn sim_runs_four_envs_for_twenty_steps_and_exits_0() {
         assert!(stdout.contains(line), "no `{line}` in:\n{stdout}");
     }
 }
+
+fn metrics_rows(run: &std::path::Path) -> Vec<String> {
+    let text = std::fs::read_to_string(run.join("metrics.csv")).expect("metrics.csv");
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let header = lines.remove(0);
+    assert!(
+        header.starts_with("iteration,wall_s,env_steps,episodes,success_rate,"),
+        "{header}"
+    );
+    for column in ["mean_return", "candidates_sampled", "candidates_valid", "nan_resets"] {
+        assert!(header.split(',').any(|c| c == column), "no {column} in {header}");
+    }
+    lines
+}
+
+#[test]
+fn train_writes_a_run_resumes_it_and_eval_reads_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = dir.path().join("run");
+    let run_arg = run.to_str().expect("utf-8 path");
+    let output = zerobot(&[
+        "train",
+        "tasks/slide_bowl.yaml",
+        "--seed",
+        "3",
+        "--envs",
+        "2",
+        "--max-iterations",
+        "1",
+        "--eval-episodes",
+        "1",
+        "-o",
+        run_arg,
+    ]);
+    assert_success(&output);
+    for file in [
+        "run.json",
+        "plan.json",
+        "metrics.csv",
+        "checkpoint/model.bpk",
+        "checkpoint/optimizer.bpk",
+        "checkpoint/state.json",
+        "eval.json",
+    ] {
+        assert!(run.join(file).is_file(), "{file} missing");
+    }
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).expect("run.json"))
+            .expect("JSON");
+    assert_eq!(info["seed"], 3);
+    assert_eq!(info["variant"], "zerobot");
+    assert!(info["git_revision"].as_str().is_some_and(|r| !r.is_empty()));
+    assert_eq!(metrics_rows(&run).len(), 1);
+
+    // A second train into the same directory is refused; --resume goes on from iteration 1.
+    let again = zerobot(&["train", "tasks/slide_bowl.yaml", "-o", run_arg]);
+    assert_eq!(again.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
+    let resumed = zerobot(&[
+        "train",
+        "--resume",
+        run_arg,
+        "--max-iterations",
+        "2",
+        "--eval-episodes",
+        "0",
+    ]);
+    assert_success(&resumed);
+    let rows = metrics_rows(&run);
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    assert!(rows[0].starts_with("1,") && rows[1].starts_with("2,"));
+
+    for mesh in ["trained", "reference"] {
+        let output = zerobot(&[
+            "eval", run_arg, "--envs", "2", "--episodes", "1", "--on-mesh", mesh, "--json",
+        ]);
+        assert_success(&output);
+        let result: serde_json::Value =
+            serde_json::from_slice(&output.stdout).expect("one JSON object");
+        assert_eq!(result["episodes"], 2);
+        let rate = result["success_rate"].as_f64().expect("a rate");
+        let low = result["ci95_low"].as_f64().expect("low");
+        let high = result["ci95_high"].as_f64().expect("high");
+        assert!((0.0..=1.0).contains(&rate) && low <= rate && rate <= high);
+    }
+    let missing = zerobot(&["eval", dir.path().to_str().expect("utf-8")]);
+    assert_eq!(missing.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("run.json"));
+}

@@ -20,19 +20,19 @@ pub const DROP_HEIGHT: f64 = 0.005;
 pub const GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 
 pub const POLICY_STEPS: u32 = 10;
-pub const ENVS: u32 = 256;
+pub const ENVS: u32 = 64;
 pub const TIME_LIMIT_S: f64 = 400.0;
 pub const SUCCESS_THRESHOLD: f64 = 0.8;
 pub const SEED: u64 = 0;
 pub const FLOW_POINTS: u32 = 400;
-pub const FLOW_ACTION_SCALE: f64 = 0.1;
+pub const FLOW_ACTION_SCALE: f64 = 0.3;
 pub const MAX_STEP_TRANSLATION: f64 = 0.02;
 pub const MAX_STEP_ROTATION_DEG: f64 = 10.0;
 pub const CHECKPOINT_EVERY: u32 = 10;
 /// NoContAct-Rew and TrajOpt-Rew: weight of the gripper–object contact reward.
 pub const CONTACT_REWARD_SCALE: f64 = 0.1;
 
-pub const LEARNING_RATE: f64 = 3e-4;
+pub const LEARNING_RATE: f64 = 1e-3;
 pub const GAMMA: f64 = 0.99;
 pub const GAE_LAMBDA: f64 = 0.95;
 pub const CLIP: f64 = 0.2;
@@ -46,7 +46,7 @@ pub const HIDDEN: [u32; 2] = [64, 64];
 
 pub const CANDIDATES: u32 = 64;
 pub const UNIFORM_K: f64 = 0.1;
-pub const TEMPERATURE: f64 = 1.0;
+pub const TEMPERATURE: f64 = 0.1;
 pub const WARMUP_EPISODES: u32 = 2;
 pub const WARMUP_K: f64 = 0.9;
 pub const CONTACT_MARGIN: f64 = 0.005;

@@ -30,7 +30,7 @@ use zerobot_compiler::plan::{Algorithm, PpoConfig};
 /// The policy's initial log standard deviation (σ ≈ 0.37 of the step limit).
 pub const INITIAL_LOG_STD: f32 = -1.0;
 /// The columns of `metrics.csv`, in order.
-pub const METRICS_COLUMNS: &str = "iteration,wall_s,env_steps,episodes,success_rate,mean_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,candidates_sampled,candidates_valid,no_valid_contact,nan_resets,workspace_resets,uniform_k,rollout_s,update_s";
+pub const METRICS_COLUMNS: &str = "iteration,wall_s,env_steps,episodes,success_rate,window_success_rate,eval_success_rate,mean_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,candidates_sampled,candidates_valid,no_valid_contact,nan_resets,workspace_resets,uniform_k,rollout_s,update_s";
 
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
@@ -75,7 +75,7 @@ pub struct TrainOptions {
 /// The PPO hyperparameters the trainer uses when the plan gives none.
 pub fn default_ppo() -> PpoConfig {
     PpoConfig {
-        learning_rate: 3e-4,
+        learning_rate: 1e-3,
         gamma: 0.99,
         gae_lambda: 0.95,
         clip: 0.2,
@@ -105,6 +105,38 @@ pub struct TrainState {
     pub observations: RunningMeanStd,
     pub rewards: RewardScaler,
     pub last_success_rate: f64,
+    /// Outcomes of the most recent episodes (success = true), oldest first, at most
+    /// [`SUCCESS_WINDOW`]: the success rate the stopping rule reads.
+    #[serde(default)]
+    pub recent: std::collections::VecDeque<bool>,
+    /// Outcomes of the last greedy evaluations (argmax contacts, mean actions), at most
+    /// [`EVAL_WINDOW`] episodes: the success rate the stopping rule reads.
+    #[serde(default)]
+    pub greedy: std::collections::VecDeque<bool>,
+}
+
+/// A greedy evaluation (one episode per env, evaluation seeds) runs every this many iterations.
+pub const EVAL_EVERY: u64 = 10;
+/// The stopping rule reads the last this many greedy episodes (two evaluations of 64 envs).
+pub const EVAL_WINDOW: usize = 128;
+
+/// The stopping rule's success rate is over the last this many training episodes (or all of
+/// them while there are fewer), so that a small iteration's luck does not end a run.
+pub const SUCCESS_WINDOW: usize = 256;
+
+impl TrainState {
+    /// The greedy success rate over the last [`EVAL_WINDOW`] evaluation episodes; `None` before
+    /// the first evaluation.
+    pub fn greedy_success_rate(&self) -> Option<f64> {
+        (!self.greedy.is_empty()).then(|| {
+            self.greedy.iter().filter(|&&s| s).count() as f64 / self.greedy.len() as f64
+        })
+    }
+
+    pub fn window_success_rate(&self) -> f64 {
+        let n = self.recent.len().max(1);
+        self.recent.iter().filter(|&&s| s).count() as f64 / n as f64
+    }
 }
 
 /// One row of `metrics.csv`.
@@ -114,7 +146,13 @@ pub struct IterationMetrics {
     pub wall_s: f64,
     pub env_steps: u64,
     pub episodes: u64,
+    /// Over this iteration's episodes.
     pub success_rate: f64,
+    /// Over the last [`SUCCESS_WINDOW`] episodes: what the stopping rule reads.
+    pub window_success_rate: f64,
+    /// The greedy success rate over the last evaluation episodes, when this iteration ran an
+    /// evaluation: what the stopping rule reads.
+    pub eval_success_rate: Option<f64>,
     pub mean_return: f64,
     pub update: UpdateStats,
     pub candidates_sampled: usize,
@@ -132,12 +170,15 @@ impl IterationMetrics {
     fn csv(&self) -> String {
         let u = &self.update;
         format!(
-            "{},{:.3},{},{},{:.4},{:.5},{:.6},{:.6},{:.5},{:.6},{:.4},{:.5},{},{},{},{},{},{:.3},{:.3},{:.3}",
+            "{},{:.3},{},{},{:.4},{:.4},{},{:.5},{:.6},{:.6},{:.5},{:.6},{:.4},{:.5},{},{},{},{},{},{:.3},{:.3},{:.3}",
             self.iteration,
             self.wall_s,
             self.env_steps,
             self.episodes,
             self.success_rate,
+            self.window_success_rate,
+            self.eval_success_rate
+                .map_or(String::new(), |r| format!("{r:.4}")),
             self.mean_return,
             u.policy_loss,
             u.value_loss,
@@ -235,6 +276,8 @@ impl Trainer {
             observations: RunningMeanStd::new(learner.observation_size),
             rewards: RewardScaler::new(ppo.gamma),
             last_success_rate: 0.0,
+            recent: std::collections::VecDeque::new(),
+            greedy: std::collections::VecDeque::new(),
         };
         Ok(Trainer {
             learner,
@@ -359,13 +402,21 @@ impl Trainer {
         self.state.episodes += episodes as u64;
         self.state.wall_s += started.elapsed().as_secs_f64();
         let success_rate = rollout.successes() as f64 / episodes.max(1) as f64;
-        self.state.last_success_rate = success_rate;
+        for t in &rollout.trajectories {
+            self.state.recent.push_back(t.success);
+        }
+        while self.state.recent.len() > SUCCESS_WINDOW.max(episodes) {
+            self.state.recent.pop_front();
+        }
+        self.state.last_success_rate = self.state.window_success_rate();
         Ok(IterationMetrics {
             iteration: self.state.iteration,
             wall_s: self.state.wall_s,
             env_steps: self.state.env_steps,
             episodes: self.state.episodes,
             success_rate,
+            window_success_rate: self.state.last_success_rate,
+            eval_success_rate: None,
             mean_return: rollout.mean_return(),
             update: stats,
             candidates_sampled: rollout.candidates_drawn,
@@ -413,6 +464,34 @@ impl Trainer {
         batch
     }
 
+    /// One greedy episode per env from evaluation seeds (argmax contacts, mean actions); its
+    /// outcomes join the evaluation window, whose success rate it returns. Counted in `wall_s`.
+    pub fn greedy_evaluation(&mut self) -> Result<f64, TrainError> {
+        let started = Instant::now();
+        let model = self.model.valid();
+        let seed = 0x6EED_u64 ^ self.state.iteration;
+        let seeds: Vec<u64> = (0..self.learner.num_envs() as u64)
+            .map(|i| crate::learn::eval::EVAL_SEED_BASE / 2 + seed * 4096 + i)
+            .collect();
+        let acting = Acting {
+            model: &model,
+            observations: &self.state.observations,
+            deterministic: true,
+            uniform_k: 0.0,
+            temperature: 1.0,
+        };
+        let mut rng = SplitMix64::new(seed);
+        let rollout = run_episodes(&mut self.learner, &seeds, &acting, &mut rng)?;
+        for t in &rollout.trajectories {
+            self.state.greedy.push_back(t.success);
+        }
+        while self.state.greedy.len() > EVAL_WINDOW.max(rollout.trajectories.len()) {
+            self.state.greedy.pop_front();
+        }
+        self.state.wall_s += started.elapsed().as_secs_f64();
+        Ok(self.state.greedy_success_rate().unwrap_or(0.0))
+    }
+
     /// Writes the checkpoint (networks, optimiser, normalisers, generator, counters) atomically.
     pub fn checkpoint(&self) -> Result<(), TrainError> {
         save_checkpoint(&self.run_dir, &self.model, &self.optimizer, &self.state)
@@ -426,7 +505,10 @@ impl Trainer {
         let mut metrics = open_metrics(&metrics_path, self.state.iteration)?;
         let threshold = self.config.train.success_threshold;
         let every = u64::from(self.config.train.checkpoint_every.max(1));
-        let mut reached = self.state.iteration > 0 && self.state.last_success_rate >= threshold;
+        let mut reached = self
+            .state
+            .greedy_success_rate()
+            .is_some_and(|r| r >= threshold);
         while !reached && self.state.wall_s < options.time_limit_s {
             if options
                 .max_iterations
@@ -434,12 +516,21 @@ impl Trainer {
             {
                 break;
             }
-            let m = self.iterate()?;
+            let mut m = self.iterate()?;
+            if self.state.iteration % EVAL_EVERY == 0 {
+                m.eval_success_rate = Some(self.greedy_evaluation()?);
+                m.wall_s = self.state.wall_s;
+            }
             writeln!(metrics, "{}", m.csv()).map_err(io("write", &metrics_path))?;
             metrics.flush().map_err(io("write", &metrics_path))?;
-            reached = m.success_rate >= threshold;
+            reached = m.eval_success_rate.is_some_and(|r| r >= threshold);
             if options.progress {
-                progress_line(&m, options.time_limit_s, threshold);
+                progress_line(
+                    &m,
+                    self.state.greedy_success_rate(),
+                    options.time_limit_s,
+                    threshold,
+                );
             }
             if self.state.iteration % every == 0 || reached {
                 self.checkpoint()?;
@@ -453,23 +544,25 @@ impl Trainer {
             iterations: self.state.iteration,
             env_steps: self.state.env_steps,
             wall_s: self.state.wall_s,
-            success_rate: self.state.last_success_rate,
+            success_rate: self.state.greedy_success_rate().unwrap_or(0.0),
             reached_threshold: reached,
         })
     }
 }
 
-fn progress_line(m: &IterationMetrics, limit: f64, threshold: f64) {
+fn progress_line(m: &IterationMetrics, greedy: Option<f64>, limit: f64, threshold: f64) {
+    let greedy = greedy.map_or("  –  ".to_string(), |g| format!("{:>5.1}%", g * 100.0));
     let width = 24usize;
     let filled = ((m.wall_s / limit.max(1e-9)).clamp(0.0, 1.0) * width as f64) as usize;
     let bar: String = "█".repeat(filled) + &"·".repeat(width - filled);
     eprint!(
-        "\r{bar} {:>6.1}/{:.0} s  it {:>4}  {:>9} steps  success {:>5.1}% (goal {:.0}%)  return {:>8.3}  valid {:>5.1}%   ",
+        "\r{bar} {:>6.1}/{:.0} s  it {:>4}  {:>9} steps  success {:>5.1}%  greedy {} (goal {:.0}%)  return {:>8.3}  valid {:>5.1}%   ",
         m.wall_s,
         limit,
         m.iteration,
         m.env_steps,
-        m.success_rate * 100.0,
+        m.window_success_rate * 100.0,
+        greedy,
         threshold * 100.0,
         m.mean_return,
         100.0 * m.candidates_valid as f64 / m.candidates_sampled.max(1) as f64,
