@@ -128,8 +128,16 @@ fn metrics_rows(run: &std::path::Path) -> Vec<String> {
         header.starts_with("iteration,wall_s,env_steps,episodes,success_rate,"),
         "{header}"
     );
-    for column in ["mean_return", "candidates_sampled", "candidates_valid", "nan_resets"] {
-        assert!(header.split(',').any(|c| c == column), "no {column} in {header}");
+    for column in [
+        "mean_return",
+        "candidates_sampled",
+        "candidates_valid",
+        "nan_resets",
+    ] {
+        assert!(
+            header.split(',').any(|c| c == column),
+            "no {column} in {header}"
+        );
     }
     lines
 }
@@ -193,7 +201,15 @@ fn train_writes_a_run_resumes_it_and_eval_reads_it() {
 
     for mesh in ["trained", "reference"] {
         let output = zerobot(&[
-            "eval", run_arg, "--envs", "2", "--episodes", "1", "--on-mesh", mesh, "--json",
+            "eval",
+            run_arg,
+            "--envs",
+            "2",
+            "--episodes",
+            "1",
+            "--on-mesh",
+            mesh,
+            "--json",
         ]);
         assert_success(&output);
         let result: serde_json::Value =

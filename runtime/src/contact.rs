@@ -204,8 +204,7 @@ impl ContactSampler {
                 local_normal,
                 roll,
                 tilt,
-            )
-            else {
+            ) else {
                 continue;
             };
             let world_from_palm = world_from_tcp * context.scene.gripper.palm_from_tcp.inverse();

@@ -48,8 +48,8 @@ impl FlowPoints {
                 a * (1.0 - r1) + b * (r1 * (1.0 - r2)) + c * (r1 * r2)
             })
             .collect::<Vec<Vector>>();
-        let centroid = points_in_object.iter().copied().sum::<Vector>()
-            / points_in_object.len().max(1) as f32;
+        let centroid =
+            points_in_object.iter().copied().sum::<Vector>() / points_in_object.len().max(1) as f32;
         FlowPoints {
             points_in_object,
             centroid,

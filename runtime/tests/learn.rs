@@ -171,7 +171,12 @@ fn ppo_learns_an_analytic_bandit_in_seconds() {
     let optimum = |s: &[f32]| [0.5 * s[0] - 0.3, -0.4 * s[1]];
     let error = |model: &ActorCritic, rng: &mut SplitMix64| {
         let obs: Vec<f32> = (0..512).map(|_| rng.uniform(-1.0, 1.0) as f32).collect();
-        let mean = host(model.valid().policy.forward(matrix(obs.clone(), 256, 2, &device)));
+        let mean = host(
+            model
+                .valid()
+                .policy
+                .forward(matrix(obs.clone(), 256, 2, &device)),
+        );
         (0..256)
             .map(|i| {
                 let a = optimum(&obs[2 * i..2 * i + 2]);
@@ -268,7 +273,8 @@ fn evaluation_is_deterministic_and_uses_argmax_contacts() {
             &device,
         )
         .valid();
-        let stats = zerobot_runtime::learn::normalize::RunningMeanStd::new(learner.observation_size);
+        let stats =
+            zerobot_runtime::learn::normalize::RunningMeanStd::new(learner.observation_size);
         evaluate(&mut learner, &model, &stats, 2, seed).expect("evaluation")
     };
     let a = run(0);

@@ -14,9 +14,7 @@ use zerobot_compiler::plan::ObjectMesh;
 use zerobot_runtime::EnvConfig;
 use zerobot_runtime::learn::episodes::Learner;
 use zerobot_runtime::learn::eval::{EvalResult, evaluate};
-use zerobot_runtime::learn::train::{
-    TrainError, TrainOptions, Trainer, load_policy, write_atomic,
-};
+use zerobot_runtime::learn::train::{TrainError, TrainOptions, Trainer, load_policy, write_atomic};
 
 use crate::cli::PathFlags;
 use crate::commands::prepare;
@@ -118,8 +116,8 @@ fn read_run(run_dir: &Path) -> Result<(RunInfo, Plan), String> {
     let info: RunInfo =
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", info_path.display()))?;
     let plan_path = run_dir.join("plan.json");
-    let text = std::fs::read_to_string(&plan_path)
-        .map_err(|e| format!("{}: {e}", plan_path.display()))?;
+    let text =
+        std::fs::read_to_string(&plan_path).map_err(|e| format!("{}: {e}", plan_path.display()))?;
     let plan: Plan =
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", plan_path.display()))?;
     Ok((info, plan))
@@ -236,7 +234,13 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         config.train.success_threshold * 100.0
     );
     if args.eval_episodes > 0 {
-        let result = match run_eval(&run_dir, &trainer.learner.num_envs(), args.eval_episodes, OnMesh::Trained, 0) {
+        let result = match run_eval(
+            &run_dir,
+            &trainer.learner.num_envs(),
+            args.eval_episodes,
+            OnMesh::Trained,
+            0,
+        ) {
             Ok(r) => r,
             Err(e) => return fail(e),
         };
@@ -268,7 +272,8 @@ fn run_eval(
     seed: u64,
 ) -> Result<EvalResult, String> {
     let (info, plan) = read_run(run_dir)?;
-    let trained = EnvConfig::from_plan(&plan, &info.plan_dir, &info.variant).map_err(|e| e.to_string())?;
+    let trained =
+        EnvConfig::from_plan(&plan, &info.plan_dir, &info.variant).map_err(|e| e.to_string())?;
     let mut config = trained.clone();
     if on_mesh == OnMesh::Reference {
         let reference = plan
@@ -281,10 +286,22 @@ fn run_eval(
         config.sim.object = reference.sim.object.clone();
     }
     let mut learner = Learner::new(&config, (*envs).max(1), None).map_err(|e| e.to_string())?;
-    let (model, state) = load_policy(run_dir, &trained, learner.observation_size, learner.action_size)
-        .map_err(|e: TrainError| e.to_string())?;
+    let (model, state) = load_policy(
+        run_dir,
+        &trained,
+        learner.observation_size,
+        learner.action_size,
+    )
+    .map_err(|e: TrainError| e.to_string())?;
     let model = burn::module::Module::valid(&model);
-    evaluate(&mut learner, &model, &state.observations, episodes.max(1), seed).map_err(|e| e.to_string())
+    evaluate(
+        &mut learner,
+        &model,
+        &state.observations,
+        episodes.max(1),
+        seed,
+    )
+    .map_err(|e| e.to_string())
 }
 
 pub fn eval(args: &EvalArgs) -> ExitCode {
@@ -292,7 +309,13 @@ pub fn eval(args: &EvalArgs) -> ExitCode {
         eprintln!("error: --envs and --episodes must be at least 1");
         return ExitCode::from(2);
     }
-    match run_eval(&args.run_dir, &args.envs, args.episodes, args.on_mesh, args.seed) {
+    match run_eval(
+        &args.run_dir,
+        &args.envs,
+        args.episodes,
+        args.on_mesh,
+        args.seed,
+    ) {
         Ok(result) => {
             if args.json {
                 println!("{}", serde_json::to_string(&result).unwrap_or_default());

@@ -20,9 +20,9 @@ use crate::learn::normalize::RunningMeanStd;
 use crate::learn::ppo::gaussian_log_prob;
 use crate::learn::select::{argmax, sample_index, selection_probabilities};
 use crate::math::SplitMix64;
-use zerobot_compiler::plan::ActionKind;
 use crate::vec_env::VecEnv;
 use crate::world::EnvConfig;
+use zerobot_compiler::plan::ActionKind;
 
 /// A vector env with the variant's action space around it.
 pub struct Learner {
@@ -231,7 +231,9 @@ pub fn run_episodes(
                     .collect()
             };
             let trajectory = &mut rollout.trajectories[i];
-            trajectory.log_probs.push(gaussian_log_prob(&sample, mean, &log_std));
+            trajectory
+                .log_probs
+                .push(gaussian_log_prob(&sample, mean, &log_std));
             trajectory.values.push(values[row]);
             actions[i] = Some(learner.action(i, &sample));
             trajectory.actions.push(sample);
@@ -255,7 +257,8 @@ pub fn run_episodes(
             if result.dones[i] {
                 active[i] = false;
                 trajectory.success = info.successes[i];
-                trajectory.terminal = info.successes[i] || info.nan_resets[i] || info.workspace_resets[i];
+                trajectory.terminal =
+                    info.successes[i] || info.nan_resets[i] || info.workspace_resets[i];
                 if !trajectory.terminal {
                     finals[i] = info.final_states[i].clone();
                 }
@@ -279,7 +282,11 @@ pub fn run_episodes(
     if !boot_rows.is_empty() {
         let rows: Vec<f32> = boot_rows
             .iter()
-            .flat_map(|&i| acting.observations.normalize(finals[i].as_deref().unwrap_or(&[])))
+            .flat_map(|&i| {
+                acting
+                    .observations
+                    .normalize(finals[i].as_deref().unwrap_or(&[]))
+            })
             .collect();
         let obs = matrix(rows, boot_rows.len(), learner.observation_size, &device);
         let values = host(acting.model.values(obs));
@@ -318,7 +325,11 @@ fn choose_contacts(
         let states: Vec<Vec<f32>> = sampled
             .candidates
             .iter()
-            .map(|c| acting.observations.normalize(&sampler.imagined_state(&base, context, c)))
+            .map(|c| {
+                acting
+                    .observations
+                    .normalize(&sampler.imagined_state(&base, context, c))
+            })
             .collect();
         (sampled.candidates, states, sampled.drawn)
     });
@@ -331,7 +342,11 @@ fn choose_contacts(
             .flat_map(|(_, s, _)| s.iter().flatten().copied())
             .collect();
         let device = acting.model.log_std.val().device();
-        host(acting.model.values(matrix(rows, total, learner.observation_size, &device)))
+        host(
+            acting
+                .model
+                .values(matrix(rows, total, learner.observation_size, &device)),
+        )
     } else {
         Vec::new()
     };

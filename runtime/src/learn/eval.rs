@@ -82,7 +82,10 @@ mod tests {
     fn wilson_interval_matches_a_known_case() {
         // 8 of 10: Wilson 95% = [0.4902, 0.9433].
         let (low, high) = wilson_interval(8, 10);
-        assert!((low - 0.4902).abs() < 1e-3 && (high - 0.9433).abs() < 1e-3, "{low} {high}");
+        assert!(
+            (low - 0.4902).abs() < 1e-3 && (high - 0.9433).abs() < 1e-3,
+            "{low} {high}"
+        );
         let (low, high) = wilson_interval(0, 2560);
         assert!(low == 0.0 && high < 0.002);
     }

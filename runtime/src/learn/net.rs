@@ -48,7 +48,13 @@ impl Mlp {
         for pair in sizes.windows(2) {
             layers.push(linear(pair[0], pair[1], 1.0, rng, device));
         }
-        layers.push(linear(*sizes.last().unwrap_or(&input), output, output_gain, rng, device));
+        layers.push(linear(
+            *sizes.last().unwrap_or(&input),
+            output,
+            output_gain,
+            rng,
+            device,
+        ));
         Mlp { layers }
     }
 
@@ -121,12 +127,12 @@ impl ActorCritic {
         let mut squares = 0.0f64;
         self.visit_params(&mut |p| {
             squares += match p {
-                ParamRef::Matrix(p) => grads
-                    .get::<2>(p.id)
-                    .map_or(0.0, |g| f64::from(g.powi_scalar(2).sum().into_scalar::<f32>())),
-                ParamRef::Vector(p) => grads
-                    .get::<1>(p.id)
-                    .map_or(0.0, |g| f64::from(g.powi_scalar(2).sum().into_scalar::<f32>())),
+                ParamRef::Matrix(p) => grads.get::<2>(p.id).map_or(0.0, |g| {
+                    f64::from(g.powi_scalar(2).sum().into_scalar::<f32>())
+                }),
+                ParamRef::Vector(p) => grads.get::<1>(p.id).map_or(0.0, |g| {
+                    f64::from(g.powi_scalar(2).sum().into_scalar::<f32>())
+                }),
             };
         });
         let norm = squares.sqrt() as f32;

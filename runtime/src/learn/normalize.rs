@@ -47,7 +47,9 @@ impl RunningMeanStd {
         let total = self.count + n;
         for i in 0..size {
             let delta = batch_mean[i] - self.mean[i];
-            let m2 = self.var[i] * self.count + batch_var[i] * n + delta * delta * self.count * n / total;
+            let m2 = self.var[i] * self.count
+                + batch_var[i] * n
+                + delta * delta * self.count * n / total;
             self.mean[i] += delta * n / total;
             self.var[i] = m2 / total;
         }
@@ -105,7 +107,9 @@ mod tests {
 
     #[test]
     fn batched_updates_match_the_whole_sample() {
-        let rows: Vec<Vec<f32>> = (0..100).map(|i| vec![i as f32, (i * i) as f32 * 0.01]).collect();
+        let rows: Vec<Vec<f32>> = (0..100)
+            .map(|i| vec![i as f32, (i * i) as f32 * 0.01])
+            .collect();
         let mut whole = RunningMeanStd::new(2);
         whole.update(&rows);
         let mut parts = RunningMeanStd::new(2);

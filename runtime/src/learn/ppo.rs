@@ -182,7 +182,9 @@ fn minibatch_step(
     let policy_loss = surrogate.min_pair(clipped).mean().neg();
     let values = model.values(obs);
     let value_loss = (values - returns).powi_scalar(2).mean().mul_scalar(0.5);
-    let entropy = log_std.sum().add_scalar((0.5 + LN_SQRT_2PI) * a_size as f32);
+    let entropy = log_std
+        .sum()
+        .add_scalar((0.5 + LN_SQRT_2PI) * a_size as f32);
     let loss = policy_loss.clone() + value_loss.clone().mul_scalar(hyper.value_coef)
         - entropy.clone().mul_scalar(hyper.entropy_coef);
 

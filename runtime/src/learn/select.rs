@@ -93,7 +93,11 @@ mod tests {
         for (i, &c) in counts.iter().enumerate() {
             let f = c as f64 / draws as f64;
             let se = (p[i] * (1.0 - p[i]) / draws as f64).sqrt();
-            assert!((f - p[i]).abs() < 4.0 * se, "candidate {i}: {f} vs {}", p[i]);
+            assert!(
+                (f - p[i]).abs() < 4.0 * se,
+                "candidate {i}: {f} vs {}",
+                p[i]
+            );
         }
         // The uniform floor: even the worst candidate keeps at least K/N.
         assert!(p.iter().all(|&q| q >= 0.2 / 4.0 - 1e-12));

@@ -128,9 +128,8 @@ impl TrainState {
     /// The greedy success rate over the last [`EVAL_WINDOW`] evaluation episodes; `None` before
     /// the first evaluation.
     pub fn greedy_success_rate(&self) -> Option<f64> {
-        (!self.greedy.is_empty()).then(|| {
-            self.greedy.iter().filter(|&&s| s).count() as f64 / self.greedy.len() as f64
-        })
+        (!self.greedy.is_empty())
+            .then(|| self.greedy.iter().filter(|&&s| s).count() as f64 / self.greedy.len() as f64)
     }
 
     pub fn window_success_rate(&self) -> f64 {
@@ -313,7 +312,9 @@ impl Trainer {
     /// The seeds of the iteration's episodes: a function of the run's seed and the iteration.
     fn episode_seeds(&self, iteration: u64) -> Vec<u64> {
         let mut rng = SplitMix64::for_stream(self.state.seed ^ 0xE915_0DE5, iteration);
-        (0..self.learner.num_envs()).map(|_| rng.next_u64()).collect()
+        (0..self.learner.num_envs())
+            .map(|_| rng.next_u64())
+            .collect()
     }
 
     fn uniform_k(&self) -> f64 {
@@ -342,7 +343,8 @@ impl Trainer {
                 temperature: self.config.train.action_space.sampler.temperature,
             };
             let mut all = Rollout::default();
-            let episodes_per_env = (self.ppo.rollout_steps.max(1)).div_ceil(self.learner.episode_steps);
+            let episodes_per_env =
+                (self.ppo.rollout_steps.max(1)).div_ceil(self.learner.episode_steps);
             for e in 0..episodes_per_env {
                 let seeds: Vec<u64> = seeds.iter().map(|s| s.wrapping_add(u64::from(e))).collect();
                 let r = run_episodes(&mut self.learner, &seeds, &acting, &mut rng)?;
@@ -517,7 +519,7 @@ impl Trainer {
                 break;
             }
             let mut m = self.iterate()?;
-            if self.state.iteration % EVAL_EVERY == 0 {
+            if self.state.iteration.is_multiple_of(EVAL_EVERY) {
                 m.eval_success_rate = Some(self.greedy_evaluation()?);
                 m.wall_s = self.state.wall_s;
             }
@@ -532,7 +534,7 @@ impl Trainer {
                     threshold,
                 );
             }
-            if self.state.iteration % every == 0 || reached {
+            if self.state.iteration.is_multiple_of(every) || reached {
                 self.checkpoint()?;
             }
         }
@@ -672,10 +674,9 @@ pub fn load_checkpoint(
         .map_err(|e| bad(format!("state.json: {e}")))?;
     let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(read("model.bpk")?))
         .map_err(|e| bad(format!("model.bpk: {e}")))?;
-    let model = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        model.load_record(record)
-    }))
-    .map_err(|_| bad("model.bpk does not fit this task's networks".into()))?;
+    let model =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| model.load_record(record)))
+            .map_err(|_| bad("model.bpk does not fit this task's networks".into()))?;
     let optimizer = optimizer
         .from_bytes(Bytes::from_bytes_vec(read("optimizer.bpk")?))
         .map_err(|e| bad(format!("optimizer.bpk: {e}")))?;
@@ -700,10 +701,7 @@ pub fn load_policy(
         0,
         &device,
     );
-    let (model, _, state) = load_checkpoint(
-        &checkpoint_dir(run_dir),
-        model,
-        AdamConfig::new().init(),
-    )?;
+    let (model, _, state) =
+        load_checkpoint(&checkpoint_dir(run_dir), model, AdamConfig::new().init())?;
     Ok((model, state))
 }
