@@ -224,3 +224,28 @@ fn train_writes_a_run_resumes_it_and_eval_reads_it() {
     assert_eq!(missing.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("run.json"));
 }
+
+#[test]
+fn the_articulated_microwave_simulates_from_its_plan_without_assets() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let output = zerobot(&[
+        "sim",
+        "tasks/open_microwave.yaml",
+        "--no-assets",
+        "--envs",
+        "2",
+        "--steps",
+        "31",
+        "-o",
+        dir.path().to_str().expect("utf-8"),
+    ]);
+    assert_success(&output);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    // 31 control steps of 30-step episodes: each of the two envs finished one episode.
+    let finished = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("episodes finished"))
+        .unwrap_or_else(|| panic!("no episode count in\n{stdout}"));
+    assert_eq!(finished.split_whitespace().nth(2), Some("2"), "{finished}");
+    assert!(stdout.contains("NaN resets                0"), "{stdout}");
+}

@@ -9,7 +9,7 @@ use zerobot_runtime::VecEnv;
 use zerobot_runtime::scripted::PushPolicy;
 
 use crate::cli::PathFlags;
-use crate::commands::prepare;
+use crate::commands::prepare_with;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Policy {
@@ -41,6 +41,9 @@ pub struct SimArgs {
     /// Output directory for the plan and assets. Default: build/<task name>.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Skip the real2sim stage: only an articulated scene (built from its URDF) simulates then.
+    #[arg(long)]
+    pub no_assets: bool,
     #[command(flatten)]
     pub path_flags: PathFlags,
 }
@@ -61,10 +64,11 @@ pub fn sim(args: &SimArgs) -> ExitCode {
         eprintln!("error: --envs must be at least 1");
         return ExitCode::from(2);
     }
-    let prepared = match prepare(
+    let prepared = match prepare_with(
         &args.task,
         args.output.as_deref(),
         &args.variant,
+        !args.no_assets,
         &args.path_flags,
     ) {
         Ok(prepared) => prepared,
