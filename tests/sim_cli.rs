@@ -249,3 +249,33 @@ fn the_articulated_microwave_simulates_from_its_plan_without_assets() {
     assert_eq!(finished.split_whitespace().nth(2), Some("2"), "{finished}");
     assert!(stdout.contains("NaN resets                0"), "{stdout}");
 }
+
+#[test]
+fn the_seven_paper_tasks_build_from_their_plans_and_step() {
+    // Six compile with their real2sim assets (cached in build/<task>); the articulated
+    // microwave is built from its URDF, without the real2sim stage (its fit fails, see
+    // docs/real2sim.md).
+    for (task, assets) in [
+        ("multistage_book", true),
+        ("push_up_ramp", true),
+        ("slide_bowl", true),
+        ("novel_poses", true),
+        ("pull_from_shelf", true),
+        ("grasp_handle", true),
+        ("open_microwave", false),
+    ] {
+        let file = format!("tasks/{task}.yaml");
+        let mut args = vec!["sim", file.as_str(), "--envs", "2", "--steps", "3"];
+        if !assets {
+            args.push("--no-assets");
+        }
+        let output = zerobot(&args);
+        assert_success(&output);
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        assert!(
+            stdout.starts_with(&format!("{task} ("))
+                && stdout.contains("NaN resets                0"),
+            "{task}:\n{stdout}"
+        );
+    }
+}
