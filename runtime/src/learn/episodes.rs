@@ -95,14 +95,19 @@ impl Learner {
 
     /// The env action for a policy output `raw`: clipped to [−1, 1] per dimension and scaled to
     /// the step limits, plus the down-scaled goal-flow vector when the actions are residuals.
-    fn action(&self, env: usize, raw: &[f32]) -> Action {
+    /// A push's base is the flow's horizontal part: a pushed object moves along its support, and
+    /// the flow's vertical part (a lift goal) would only take the closed gripper off the object.
+    fn action(&self, env: usize, raw: &[f32], contact: Option<ContactKind>) -> Action {
         let c = |i: usize| raw[i].clamp(-1.0, 1.0);
         let mut translation = Vector::new(c(0), c(1), c(2)) * self.max_translation;
         let mut rotation = Vector::new(c(3), c(4), c(5)) * self.max_rotation;
         if self.residual
             && let Ok(e) = self.vec_env.env(env)
         {
-            let (flow_t, flow_r) = e.goal_flow_vector(self.vec_env.context());
+            let (mut flow_t, flow_r) = e.goal_flow_vector(self.vec_env.context());
+            if contact == Some(ContactKind::Push) {
+                flow_t.z = 0.0;
+            }
             translation += flow_t * self.flow_scale;
             rotation += flow_r * self.flow_scale;
         }
@@ -195,13 +200,22 @@ pub fn run_episodes(
     let mut stage = vec![0usize; n];
     let mut segment_step = vec![0u32; n];
     let mut finals: Vec<Option<Vec<f32>>> = vec![None; n];
+    let mut contacts: Vec<Option<ContactKind>> = vec![None; n];
     for _ in 0..learner.episode_steps {
         if !active.iter().any(|&a| a) {
             break;
         }
         if learner.contact_mode {
             let needs: Vec<bool> = (0..n).map(|i| active[i] && segment_step[i] == 0).collect();
-            choose_contacts(learner, &needs, &stage, acting, rng, &mut rollout)?;
+            choose_contacts(
+                learner,
+                &needs,
+                &stage,
+                acting,
+                rng,
+                &mut rollout,
+                &mut contacts,
+            )?;
         }
         let live: Vec<usize> = (0..n).filter(|&i| active[i]).collect();
         let states = learner.vec_env.states();
@@ -235,7 +249,7 @@ pub fn run_episodes(
                 .log_probs
                 .push(gaussian_log_prob(&sample, mean, &log_std));
             trajectory.values.push(values[row]);
-            actions[i] = Some(learner.action(i, &sample));
+            actions[i] = Some(learner.action(i, &sample, contacts[i]));
             trajectory.actions.push(sample);
         }
         for ((&i, r), z) in live.iter().zip(raw).zip(normalized) {
@@ -306,6 +320,7 @@ fn choose_contacts(
     acting: &Acting,
     rng: &mut SplitMix64,
     rollout: &mut Rollout,
+    contacts: &mut [Option<ContactKind>],
 ) -> Result<(), EnvError> {
     if !needs.iter().any(|&b| b) {
         return Ok(());
@@ -367,6 +382,7 @@ fn choose_contacts(
         };
         let Some(pick) = pick else {
             rollout.no_valid_contact += 1;
+            contacts[i] = None;
             continue;
         };
         let c = &candidates[pick];
@@ -374,8 +390,11 @@ fn choose_contacts(
             .vec_env
             .teleport_gripper(i, c.world_from_palm, c.kind.open())
         {
-            Ok(()) => {}
-            Err(EnvError::TeleportCollides { .. }) => rollout.no_valid_contact += 1,
+            Ok(()) => contacts[i] = Some(c.kind),
+            Err(EnvError::TeleportCollides { .. }) => {
+                rollout.no_valid_contact += 1;
+                contacts[i] = None;
+            }
             Err(other) => return Err(other),
         }
     }
