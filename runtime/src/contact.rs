@@ -21,6 +21,7 @@ use rapier3d::parry::shape::TriMesh;
 
 use crate::env::{Env, EnvContext};
 use crate::math::SplitMix64;
+use crate::shapes::{AreaSampler, Mesh};
 use crate::state::State;
 
 /// Gap between the fingertips of a push candidate and the surface, before the plan's contact
@@ -44,13 +45,6 @@ impl ContactKind {
             "push" => Some(ContactKind::Push),
             "grasp" => Some(ContactKind::Grasp),
             _ => None,
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            ContactKind::Push => "push",
-            ContactKind::Grasp => "grasp",
         }
     }
 
@@ -83,12 +77,10 @@ pub struct Sampled {
 /// triangle mesh for the grasp ray casts (object frame).
 #[derive(Debug, Clone)]
 pub struct ContactSampler {
-    cumulative: Vec<f64>,
-    total: f64,
+    area: AreaSampler,
     normals: Vec<Vector>,
     mesh: Option<TriMesh>,
-    vertices: Vec<Vector>,
-    triangles: Vec<[u32; 3]>,
+    surface: Mesh,
     contact_margin: f32,
     /// How far the fingertips reach past the tool centre point along the approach axis.
     tip_beyond_tcp: f32,
@@ -102,16 +94,14 @@ impl ContactSampler {
     pub fn new(context: &EnvContext) -> ContactSampler {
         let scene = &context.scene;
         let surface = &scene.object_surface;
-        let mut cumulative = Vec::with_capacity(surface.triangles.len());
-        let mut normals = Vec::with_capacity(surface.triangles.len());
-        let mut total = 0.0f64;
-        for t in &surface.triangles {
-            let [a, b, c] = t.map(|i| surface.vertices[i as usize]);
-            let cross = (b - a).cross(c - a);
-            total += f64::from(cross.length() * 0.5);
-            cumulative.push(total);
-            normals.push(cross.try_normalize().unwrap_or(Vector::Z));
-        }
+        let normals = surface
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| surface.vertices[i as usize]);
+                (b - a).cross(c - a).try_normalize().unwrap_or(Vector::Z)
+            })
+            .collect();
         let mesh = TriMesh::new(surface.vertices.clone(), surface.triangles.clone()).ok();
         let gripper = &scene.gripper;
         let palm_from_tcp = gripper.palm_from_tcp;
@@ -139,12 +129,10 @@ impl ContactSampler {
         let open = gripper.open_value();
         let max_span = 2.0 * (open - closed) - 2.0 * crate::env::TELEPORT_MARGIN;
         ContactSampler {
-            cumulative,
-            total,
+            area: AreaSampler::new(surface),
             normals,
             mesh,
-            vertices: surface.vertices.clone(),
-            triangles: surface.triangles.clone(),
+            surface: surface.clone(),
             contact_margin: scene.config.train.action_space.sampler.contact_margin as f32,
             tip_beyond_tcp,
             max_span,
@@ -154,23 +142,12 @@ impl ContactSampler {
 
     /// Whether there is a surface to sample on.
     pub fn is_empty(&self) -> bool {
-        self.total <= 0.0
+        self.area.is_empty()
     }
 
     /// A point uniform by area on the surface and its face normal, object frame.
     pub fn surface_point(&self, rng: &mut SplitMix64) -> Option<(Vector, Vector)> {
-        if self.is_empty() {
-            return None;
-        }
-        let target = rng.next_f64() * self.total;
-        let index = self
-            .cumulative
-            .partition_point(|&c| c <= target)
-            .min(self.triangles.len() - 1);
-        let [a, b, c] = self.triangles[index].map(|i| self.vertices[i as usize]);
-        let r1 = rng.next_f64().sqrt() as f32;
-        let r2 = rng.next_f64() as f32;
-        let point = a * (1.0 - r1) + b * (r1 * (1.0 - r2)) + c * (r1 * r2);
+        let (point, index) = self.area.sample(&self.surface, rng)?;
         Some((point, self.normals[index]))
     }
 

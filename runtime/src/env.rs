@@ -415,9 +415,12 @@ impl Env {
         q: f32,
     ) -> Option<ColliderRole> {
         let shapes = context.scene.gripper.world_shapes(world_from_palm, q);
-        let mut obstacles = self.world.obstacles.clone();
-        obstacles.sort_by_key(|(_, role)| *role != ColliderRole::Object);
-        obstacles.into_iter().find_map(|(handle, role)| {
+        let obstacles = &self.world.obstacles;
+        let is_object = |role: &ColliderRole| *role == ColliderRole::Object;
+        // Object colliders first, then the rest, in their order: no copy, no sort.
+        let objects = obstacles.iter().filter(|(_, role)| is_object(role));
+        let others = obstacles.iter().filter(|(_, role)| !is_object(role));
+        objects.chain(others).find_map(|&(handle, role)| {
             let collider = self.world.physics.colliders.get(handle)?;
             let near = shapes.iter().any(|(pose, shape)| {
                 // An unsupported shape pair counts as touching: refusing is the safe side.

@@ -5,7 +5,7 @@ use rapier3d::math::{Pose, Vector};
 use zerobot_compiler::plan::SuccessConfig;
 
 use crate::math::{SplitMix64, rotation_angle};
-use crate::shapes::Mesh;
+use crate::shapes::{AreaSampler, Mesh};
 
 /// Points on the object's surface, in the object frame, sampled uniformly by area once per scene.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,32 +22,15 @@ impl FlowPoints {
     /// `count` points uniform by area on `mesh`: a triangle by binary search on the cumulative
     /// areas, then a uniform point in it (square-root barycentric trick). Empty for an empty mesh.
     pub fn sample(mesh: &Mesh, count: usize) -> FlowPoints {
-        let mut cumulative = Vec::with_capacity(mesh.triangles.len());
-        let mut total = 0.0f64;
-        for t in &mesh.triangles {
-            let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
-            total += f64::from((b - a).cross(c - a).length() * 0.5);
-            cumulative.push(total);
-        }
-        if total <= 0.0 {
-            return FlowPoints {
-                points_in_object: Vec::new(),
-                centroid: Vector::ZERO,
-            };
-        }
+        let sampler = AreaSampler::new(mesh);
         let mut rng = SplitMix64::new(FLOW_POINTS_SEED);
-        let points_in_object = (0..count)
-            .map(|_| {
-                let target = rng.next_f64() * total;
-                let index = cumulative
-                    .partition_point(|&c| c <= target)
-                    .min(mesh.triangles.len() - 1);
-                let [a, b, c] = mesh.triangles[index].map(|i| mesh.vertices[i as usize]);
-                let r1 = rng.next_f64().sqrt() as f32;
-                let r2 = rng.next_f64() as f32;
-                a * (1.0 - r1) + b * (r1 * (1.0 - r2)) + c * (r1 * r2)
-            })
-            .collect::<Vec<Vector>>();
+        let points_in_object: Vec<Vector> = if sampler.is_empty() {
+            Vec::new()
+        } else {
+            (0..count)
+                .filter_map(|_| sampler.sample(mesh, &mut rng).map(|(p, _)| p))
+                .collect()
+        };
         let centroid =
             points_in_object.iter().copied().sum::<Vector>() / points_in_object.len().max(1) as f32;
         FlowPoints {

@@ -9,12 +9,60 @@ use zerobot_compiler::inputs::mesh::load_mesh;
 use zerobot_compiler::plan::Shape;
 
 use crate::error::BuildError;
+use crate::math::SplitMix64;
 
 /// A triangle mesh in f32, ready for parry.
 #[derive(Debug, Clone, Default)]
 pub struct Mesh {
     pub vertices: Vec<Vector>,
     pub triangles: Vec<[u32; 3]>,
+}
+
+/// Points uniform by area on a mesh: a triangle by binary search on the cumulative areas, then
+/// a uniform point in it (square-root barycentric trick). Used for the flow points and the
+/// contact candidates.
+#[derive(Debug, Clone, Default)]
+pub struct AreaSampler {
+    cumulative: Vec<f64>,
+    total: f64,
+}
+
+impl AreaSampler {
+    pub fn new(mesh: &Mesh) -> AreaSampler {
+        let mut cumulative = Vec::with_capacity(mesh.triangles.len());
+        let mut total = 0.0f64;
+        for t in &mesh.triangles {
+            let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
+            total += f64::from((b - a).cross(c - a).length() * 0.5);
+            cumulative.push(total);
+        }
+        AreaSampler { cumulative, total }
+    }
+
+    /// Whether the mesh has no area to sample on.
+    pub fn is_empty(&self) -> bool {
+        self.total <= 0.0
+    }
+
+    /// A point uniform by area on `mesh` (the mesh this sampler was built from) and the index of
+    /// its triangle; `None` when there is no area.
+    pub fn sample(&self, mesh: &Mesh, rng: &mut SplitMix64) -> Option<(Vector, usize)> {
+        if self.is_empty() {
+            return None;
+        }
+        let target = rng.next_f64() * self.total;
+        let index = self
+            .cumulative
+            .partition_point(|&c| c <= target)
+            .min(mesh.triangles.len() - 1);
+        let [a, b, c] = mesh.triangles[index].map(|i| mesh.vertices[i as usize]);
+        let r1 = rng.next_f64().sqrt() as f32;
+        let r2 = rng.next_f64() as f32;
+        Some((
+            a * (1.0 - r1) + b * (r1 * (1.0 - r2)) + c * (r1 * r2),
+            index,
+        ))
+    }
 }
 
 impl Mesh {

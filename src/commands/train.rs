@@ -236,7 +236,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
     if args.eval_episodes > 0 {
         let result = match run_eval(
             &run_dir,
-            &trainer.learner.num_envs(),
+            trainer.learner.num_envs(),
             args.eval_episodes,
             OnMesh::Trained,
             0,
@@ -266,7 +266,7 @@ fn eval_line(r: &EvalResult) -> String {
 
 fn run_eval(
     run_dir: &Path,
-    envs: &usize,
+    envs: usize,
     episodes: usize,
     on_mesh: OnMesh,
     seed: u64,
@@ -285,7 +285,7 @@ fn run_eval(
             })?;
         config.sim.object = reference.sim.object.clone();
     }
-    let mut learner = Learner::new(&config, (*envs).max(1), None).map_err(|e| e.to_string())?;
+    let mut learner = Learner::new(&config, envs.max(1), None).map_err(|e| e.to_string())?;
     let (model, state) = load_policy(
         run_dir,
         &trained,
@@ -311,7 +311,7 @@ pub fn eval(args: &EvalArgs) -> ExitCode {
     }
     match run_eval(
         &args.run_dir,
-        &args.envs,
+        args.envs,
         args.episodes,
         args.on_mesh,
         args.seed,
