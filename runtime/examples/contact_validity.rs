@@ -1,6 +1,7 @@
-//! Why contact candidates are refused, on the slide_bowl scene: 2,000 candidates per contact type,
-//! tallied by the first obstacle the gripper would touch (`None` = valid) and by whether the
-//! sampled normal points up. `cargo run --release -p zerobot-runtime --example contact_validity`.
+//! Why contact candidates are refused, on the slide_bowl scene (or the microwave's door with the
+//! argument `open_microwave`): 2,000 candidates per contact type, tallied by the first obstacle
+//! the gripper would touch (`None` = valid) and by whether the sampled normal points up.
+//! `cargo run --release -p zerobot-runtime --example contact_validity [open_microwave]`.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -10,11 +11,14 @@ use zerobot_runtime::env::{Env, EnvContext};
 use zerobot_runtime::math::SplitMix64;
 
 fn main() {
-    let config = common::slide_bowl();
+    let config = match std::env::args().nth(1).as_deref() {
+        Some("open_microwave") => common::open_microwave(),
+        _ => common::slide_bowl(),
+    };
     let context = EnvContext::new(&config).unwrap();
     let env = Env::new(&context, 0);
     let sampler = ContactSampler::new(&context);
-    let pose = env.world.object_pose(&context.scene);
+    let pose = env.world.part_pose(&context.scene);
     let mut rng = SplitMix64::new(1);
     for kind in [ContactKind::Push, ContactKind::Grasp] {
         let mut roles: BTreeMap<String, usize> = BTreeMap::new();

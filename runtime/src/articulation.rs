@@ -315,6 +315,59 @@ impl ArticulationModel {
         )
     }
 
+    /// Whether `link` is the tracked joint's child or one of its descendants: a link the tracked
+    /// joint moves.
+    pub fn moved_by_tracked_joint(&self, link: usize) -> bool {
+        let child = self.joints[self.tracked_joint].child;
+        let mut current = link;
+        // A tree has at most `links` edges on a path to the root.
+        for _ in 0..=self.links.len() {
+            if current == child {
+                return true;
+            }
+            match self.joints.iter().find(|j| j.child == current) {
+                Some(joint) => current = joint.parent,
+                None => return false,
+            }
+        }
+        false
+    }
+
+    /// Where `link` (moved by the tracked joint, see [`Self::moved_by_tracked_joint`]) is when
+    /// the tracked joint is at `value` and every other joint where it is now: the joint's motion
+    /// from its current value to `value` applied to the link's current pose.
+    pub fn link_pose_at_joint(
+        &self,
+        world: &PhysicsWorld,
+        handles: &ArticulationHandles,
+        link: usize,
+        value: f32,
+    ) -> Pose {
+        let joint = &self.joints[self.tracked_joint];
+        let pose = |i: usize| {
+            world
+                .bodies
+                .get(handles.links[i])
+                .map_or(Pose::IDENTITY, |b| *b.position())
+        };
+        let motion = |q: f32| match joint.kind {
+            JointKind::Fixed => Pose::IDENTITY,
+            JointKind::Revolute => {
+                Pose::from_rotation(rapier3d::math::Rotation::from_rotation_x(q))
+            }
+            JointKind::Prismatic => Pose::from_translation(Vector::X * q),
+        };
+        let world_from_frame = pose(joint.parent) * joint.parent_from_frame;
+        let now = self.joint_value(world, handles);
+        let child_at = |q: f32| world_from_frame * motion(q) * joint.child_from_frame.inverse();
+        let world_from_child_now = if now.is_finite() {
+            child_at(now)
+        } else {
+            pose(joint.child)
+        };
+        child_at(value) * world_from_child_now.inverse() * pose(link)
+    }
+
     pub fn tracked_link_pose(&self, world: &PhysicsWorld, handles: &ArticulationHandles) -> Pose {
         world
             .bodies

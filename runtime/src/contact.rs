@@ -93,7 +93,7 @@ pub struct ContactSampler {
 impl ContactSampler {
     pub fn new(context: &EnvContext) -> ContactSampler {
         let scene = &context.scene;
-        let surface = &scene.object_surface;
+        let surface = &scene.part_surface;
         let normals = surface
             .triangles
             .iter()
@@ -165,7 +165,7 @@ impl ContactSampler {
         if kinds.is_empty() || self.is_empty() {
             return sampled;
         }
-        let world_from_object = env.world.object_pose(&context.scene);
+        let world_from_object = env.world.part_pose(&context.scene);
         for _ in 0..count {
             sampled.drawn += 1;
             let kind = kinds[(rng.next_u64() % kinds.len() as u64) as usize];

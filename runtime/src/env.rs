@@ -56,7 +56,7 @@ impl EnvContext {
         let scene = Scene::build(config)?;
         let layout = StateLayout::new(&config.train.observation)?;
         let flow = FlowPoints::sample(
-            &scene.object_surface,
+            &scene.part_surface,
             config.train.reward.flow_points as usize,
         );
         Ok(EnvContext {
@@ -74,6 +74,8 @@ pub struct Episode {
     pub steps: u32,
     pub command: GripperCommand,
     pub world_from_goal: Pose,
+    /// Where the scene's part (the object, or the tracked link) should go: the flow's goal.
+    pub world_from_part_goal: Pose,
     pub initial_com_height: f32,
 }
 
@@ -184,6 +186,7 @@ impl Env {
                 finger_target: open,
             },
             world_from_goal,
+            world_from_part_goal: world.part_goal(scene, world_from_goal),
             initial_com_height: world.object_com(scene).z,
         };
         (world, episode)
@@ -298,8 +301,8 @@ impl Env {
     /// T_goal·q − T_obj·q (a translation, world frame), and the rotation from the object's
     /// orientation to the goal's as an axis-angle vector (world frame).
     pub fn goal_flow_vector(&self, context: &EnvContext) -> (Vector, Vector) {
-        let world_from_object = self.world.object_pose(&context.scene);
-        let goal = self.episode.world_from_goal;
+        let world_from_object = self.world.part_pose(&context.scene);
+        let goal = self.episode.world_from_part_goal;
         let q = context.flow.centroid;
         let translation = goal.transform_point(q) - world_from_object.transform_point(q);
         let rotation = (goal.rotation * world_from_object.rotation.inverse()).normalize();
@@ -323,9 +326,10 @@ impl Env {
         Progress {
             world_from_object,
             world_from_goal: self.episode.world_from_goal,
-            mean_flow: context
-                .flow
-                .mean_flow(&world_from_object, &self.episode.world_from_goal),
+            mean_flow: context.flow.mean_flow(
+                &self.world.part_pose(scene),
+                &self.episode.world_from_part_goal,
+            ),
             com_raised: self.world.object_com(scene).z - self.episode.initial_com_height,
             joint,
         }

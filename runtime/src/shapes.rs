@@ -18,6 +18,41 @@ pub struct Mesh {
     pub triangles: Vec<[u32; 3]>,
 }
 
+impl Mesh {
+    /// The surface of collision shapes placed in one frame (a link's): convex polyhedra and
+    /// triangle meshes as they are, primitives tessellated. Shapes of other kinds are skipped.
+    pub fn of_shapes(shapes: &[(Pose, SharedShape)]) -> Mesh {
+        let mut mesh = Mesh::default();
+        for (frame_from_shape, shape) in shapes {
+            let (vertices, triangles): (Vec<Vector>, Vec<[u32; 3]>) =
+                if let Some(c) = shape.as_convex_polyhedron() {
+                    c.to_trimesh()
+                } else if let Some(t) = shape.as_trimesh() {
+                    (t.vertices().to_vec(), t.indices().to_vec())
+                } else if let Some(c) = shape.as_cuboid() {
+                    c.to_trimesh()
+                } else if let Some(b) = shape.as_ball() {
+                    b.to_trimesh(16, 32)
+                } else if let Some(c) = shape.as_cylinder() {
+                    c.to_trimesh(32)
+                } else if let Some(c) = shape.as_capsule() {
+                    c.to_trimesh(16, 32)
+                } else {
+                    continue;
+                };
+            let offset = mesh.vertices.len() as u32;
+            mesh.vertices.extend(
+                vertices
+                    .iter()
+                    .map(|&v| frame_from_shape.transform_point(v)),
+            );
+            mesh.triangles
+                .extend(triangles.iter().map(|t| t.map(|i| i + offset)));
+        }
+        mesh
+    }
+}
+
 /// Points uniform by area on a mesh: a triangle by binary search on the cumulative areas, then
 /// a uniform point in it (square-root barycentric trick). Used for the flow points and the
 /// contact candidates.

@@ -101,8 +101,22 @@ pub struct Scene {
     pub background: Vec<BackgroundModel>,
     pub gripper: GripperModel,
     pub articulation: Option<ArticulationModel>,
+    /// The part the task moves: its surface carries the flow points and the contact candidates.
+    pub part: Part,
+    /// That part's surface in its own frame (the object's or the link's).
+    pub part_surface: Mesh,
     pub integration: IntegrationParameters,
     pub gravity: Vector,
+}
+
+/// The part of the scene the task moves, whose surface the goal flow and the contact sampler use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Part {
+    /// The rigid object (or, for an articulation without a joint goal, its root).
+    Object,
+    /// A link of the articulation moved by the tracked joint (the plan's tracked link), with the
+    /// joint value the goal asks for: the flow goes to where the link is at that value.
+    Link { link: usize, joint_goal: f32 },
 }
 
 /// The object's convex pieces: the plan's convex decomposition (`assets.hulls`, read with the
@@ -192,6 +206,26 @@ impl Scene {
             }
             None => None,
         };
+        // An articulated task with a joint goal moves the tracked link (the door), not the body:
+        // the flow and the contacts go there. The articulation's parameters (its segmentation
+        // into links) are given, as in the paper.
+        let (part, part_surface) = match (&articulation, config.train.success.joint_at_least) {
+            (Some(model), Some(goal)) if model.moved_by_tracked_joint(model.tracked_link) => {
+                let joint = &model.joints[model.tracked_joint];
+                let goal = match joint.limits {
+                    Some([lower, upper]) => (goal as f32).clamp(lower, upper),
+                    None => goal as f32,
+                };
+                (
+                    Part::Link {
+                        link: model.tracked_link,
+                        joint_goal: goal,
+                    },
+                    Mesh::of_shapes(&model.links[model.tracked_link].shapes),
+                )
+            }
+            _ => (Part::Object, object_surface.clone()),
+        };
         let mut background = Vec::with_capacity(sim.background.len());
         for body in &sim.background {
             let (shape, body_from_shape) = background_shape(&body.shape, &config.base_dir)?;
@@ -223,6 +257,8 @@ impl Scene {
             background,
             gripper,
             articulation,
+            part,
+            part_surface,
             integration,
             gravity: vec3_from_f64(sim.gravity),
         }))
@@ -310,6 +346,29 @@ impl World {
                 .map_or(Pose::IDENTITY, |b| *b.position()),
             (None, Some(model), Some(handles)) => model.root_pose(&self.physics, handles),
             _ => Pose::IDENTITY,
+        }
+    }
+
+    /// The pose of the scene's [`Part`]: the object's, or the tracked link's.
+    pub fn part_pose(&self, scene: &Scene) -> Pose {
+        match (scene.part, &self.articulation) {
+            (Part::Link { link, .. }, Some(handles)) => self
+                .physics
+                .bodies
+                .get(handles.links[link])
+                .map_or(Pose::IDENTITY, |b| *b.position()),
+            _ => self.object_pose(scene),
+        }
+    }
+
+    /// Where the scene's [`Part`] should go given the object's goal `world_from_goal`: that goal
+    /// for the object; for a link, its pose with the tracked joint at the goal value.
+    pub fn part_goal(&self, scene: &Scene, world_from_goal: Pose) -> Pose {
+        match (scene.part, &scene.articulation, &self.articulation) {
+            (Part::Link { link, joint_goal }, Some(model), Some(handles)) => {
+                model.link_pose_at_joint(&self.physics, handles, link, joint_goal)
+            }
+            _ => world_from_goal,
         }
     }
 

@@ -305,3 +305,73 @@ fn cem_and_octree_variants_are_refused_clearly() {
         "variant `trajopt_rew` uses the CEM trajectory optimiser (TrajOpt-Rew), which `zerobot train` does not run yet"
     );
 }
+
+#[test]
+fn an_articulated_task_flows_and_samples_contacts_on_the_tracked_link() {
+    use zerobot_runtime::world::Part;
+    let context = EnvContext::new(&common::open_microwave()).expect("scene");
+    let scene = &context.scene;
+    let model = scene.articulation.as_ref().expect("articulated");
+    let Part::Link { link, joint_goal } = scene.part else {
+        panic!("the door is the part: {:?}", scene.part);
+    };
+    assert_eq!(model.links[link].name, "door");
+    assert!((joint_goal - 60f32.to_radians()).abs() < 1e-6);
+
+    // The reward's flow shrinks as the door swings open and vanishes at the goal angle.
+    let mut env = Env::new(&context, 0);
+    let handles = env.world.articulation.clone().expect("handles");
+    let door = handles.links[link];
+    let at_rest = *env.world.physics.bodies[door].position();
+    let mut last = f32::INFINITY;
+    for k in 0..=6 {
+        let angle = joint_goal * k as f32 / 6.0;
+        let pose = model.link_pose_at_joint(&env.world.physics, &handles, link, angle);
+        env.world.physics.bodies[door].set_position(pose, true);
+        let progress = env.progress(&context, env.world.object_pose(scene));
+        let flow = progress.mean_flow;
+        assert!(flow < last, "flow {flow} at {angle} rad after {last}");
+        last = flow;
+        let joint = progress.joint.expect("joint");
+        assert!((joint - angle).abs() < 1e-3, "joint {joint} vs {angle}");
+    }
+    assert!(last < 1e-4, "flow at the goal angle: {last}");
+    env.world.physics.bodies[door].set_position(at_rest, true);
+
+    // Every candidate's point lies on the door (within 1 mm of one of its colliders), none on
+    // the body.
+    let sampler = ContactSampler::new(&context);
+    let mut rng = SplitMix64::new(3);
+    let sampled = sampler.sample(
+        &env,
+        &context,
+        &[ContactKind::Push, ContactKind::Grasp],
+        2000,
+        &mut rng,
+    );
+    assert!(
+        sampled
+            .candidates
+            .iter()
+            .any(|c| c.kind == ContactKind::Grasp),
+        "some grasps (of the handle) survive"
+    );
+    let door_body = &env.world.physics.bodies[door];
+    for c in &sampled.candidates {
+        let distance = door_body
+            .colliders()
+            .iter()
+            .map(|&h| {
+                let collider = &env.world.physics.colliders[h];
+                collider
+                    .shape()
+                    .distance_to_point(collider.position(), c.point, true)
+            })
+            .fold(f32::INFINITY, f32::min);
+        assert!(
+            distance < 1e-3,
+            "candidate point {:?} is {distance} m off the door",
+            c.point
+        );
+    }
+}

@@ -17,7 +17,7 @@ use zerobot_runtime::learn::eval::{EvalResult, evaluate};
 use zerobot_runtime::learn::train::{TrainError, TrainOptions, Trainer, load_policy, write_atomic};
 
 use crate::cli::PathFlags;
-use crate::commands::prepare;
+use crate::commands::prepare_with;
 
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
@@ -50,6 +50,9 @@ pub struct TrainArgs {
     /// Where the plan and its assets are built. Default: build/<task name>.
     #[arg(long)]
     pub build_dir: Option<PathBuf>,
+    /// Skip the real2sim stage: only an articulated scene (built from its URDF) trains then.
+    #[arg(long, conflicts_with = "resume")]
+    pub no_assets: bool,
     #[command(flatten)]
     pub path_flags: PathFlags,
 }
@@ -138,10 +141,11 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         let Some(task) = &args.task else {
             return fail("give a task file or --resume RUN_DIR");
         };
-        let prepared = match prepare(
+        let prepared = match prepare_with(
             task,
             args.build_dir.as_deref(),
             &args.variant,
+            !args.no_assets,
             &args.path_flags,
         ) {
             Ok(p) => p,
