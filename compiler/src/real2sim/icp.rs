@@ -2,10 +2,11 @@
 //! refined in parallel against the partial cloud, the best fit kept, and the runner-up reported
 //! so that symmetric or ambiguous objects are visible to the user.
 //!
-//! Hypotheses are refined coarse to fine: all of them for the first third of the iterations
-//! against a small subset of the cloud, then only the best eighth to the end. Most hypotheses
-//! start in the wrong basin and are obvious after a few iterations, so this spends the time on
-//! the ones that can still win.
+//! Hypotheses are refined coarse to fine: all of them for the first `coarse_iterations` against a
+//! small subset of the cloud, then only the best eighth to the end. Most hypotheses start in the
+//! wrong basin and are obvious after a few iterations, so this spends the time on the ones that
+//! can still win. Each iteration matches cloud points to the faces of the mesh's camera-facing,
+//! exterior samples and takes a point-to-plane Gauss–Newton step with scale ([`plane_step`]).
 
 use nalgebra::{UnitQuaternion, Vector3};
 use rayon::prelude::*;
@@ -15,13 +16,18 @@ use crate::inputs::mesh::TriMesh;
 use super::cloud::{PointCloud, centroid_and_extent, centroid_and_extent_of};
 use super::kdtree::{KdTree, squared_distance};
 use super::rng::SplitMix64;
-use super::surface::{SurfacePoint, closest_point_on_triangle, sample_surface};
+use super::surface::{SurfacePoint, closest_point_on_triangle, exterior_samples, sample_surface};
 use super::transform::Similarity;
 use super::umeyama::umeyama;
 
 /// Correspondences farther apart than this are rejected in the first iteration; the limit then
-/// shrinks to [`AlignOptions::inlier_distance`].
+/// shrinks to [`AlignOptions::inlier_distance`] or [`REJECT_FLOOR_FRACTION`] of the cloud's
+/// extent, whichever is larger.
 const START_REJECT_DISTANCE: f64 = 0.05;
+/// A large object's fit needs room to grow: with a 1 cm limit on a 45 cm microwave, a fit that
+/// starts small gains at most a few millimetres per iteration (measured: −20 % scale after 20
+/// iterations, −1.2 % with this floor after 50).
+const REJECT_FLOOR_FRACTION: f64 = 0.05;
 /// The shrinking ends at this fraction of the iterations; the rest refine at the final limit.
 const REJECT_RAMP_FRACTION: f64 = 0.6;
 /// Cloud points used by the refinement: more only add time, not accuracy (the full cloud is
@@ -52,6 +58,8 @@ pub struct AlignOptions {
     pub hypotheses: usize,
     /// ICP iterations per hypothesis (at most; converged ones stop early).
     pub iterations: usize,
+    /// Of those, the iterations every hypothesis gets before only the best eighth go on.
+    pub coarse_iterations: usize,
     /// Mesh surface points sampled once and shared by every hypothesis.
     pub samples: usize,
     /// Metres: a cloud point with a mesh point this close is an inlier.
@@ -63,7 +71,8 @@ impl Default for AlignOptions {
     fn default() -> Self {
         Self {
             hypotheses: 64,
-            iterations: 30,
+            iterations: 50,
+            coarse_iterations: 10,
             samples: 1500,
             inlier_distance: 0.01,
             seed: 0,
@@ -113,7 +122,13 @@ pub fn align(
     if cloud.points.is_empty() {
         return Err(AlignError::EmptyCloud);
     }
-    let samples = sample_surface(mesh, options.samples, options.seed);
+    // Twice the samples, then the ones outside the mesh: a mesh with hidden inner faces keeps
+    // its density on the faces a camera can see.
+    let (mut samples, _) = exterior_samples(
+        mesh,
+        sample_surface(mesh, 2 * options.samples, options.seed),
+    );
+    samples.truncate(options.samples);
     if samples.len() < MIN_PAIRS {
         return Err(AlignError::EmptyMesh);
     }
@@ -122,7 +137,9 @@ pub fn align(
     let coarse_points = &shuffled[..shuffled.len().min(COARSE_CLOUD_POINTS)];
     let refine_points = &shuffled[..shuffled.len().min(REFINE_CLOUD_POINTS)];
 
-    let coarse_end = (options.iterations / 3).max(1).min(options.iterations);
+    let coarse_end = options
+        .coarse_iterations
+        .clamp(1, options.iterations.max(1));
     let coarse: Vec<Option<Fit>> = (0..options.hypotheses)
         .into_par_iter()
         .map(|index| {
@@ -205,6 +222,8 @@ struct Problem<'a> {
     inlier_distance: f64,
     /// How far from a cloud point to look for the sample whose face it is matched to.
     search_radius: f64,
+    /// Where the rejection distance stops shrinking, metres.
+    reject_floor: f64,
 }
 
 impl<'a> Problem<'a> {
@@ -242,6 +261,9 @@ impl<'a> Problem<'a> {
             iterations: options.iterations,
             inlier_distance: options.inlier_distance,
             search_radius: START_REJECT_DISTANCE.max(options.inlier_distance),
+            reject_floor: options
+                .inlier_distance
+                .max(REJECT_FLOOR_FRACTION * cloud_extent),
         }
     }
 
@@ -292,10 +314,10 @@ impl<'a> Problem<'a> {
     fn reject_distance(&self, k: usize) -> f64 {
         let ramp = (REJECT_RAMP_FRACTION * self.iterations as f64).max(1.0);
         let t = (k as f64 / ramp).min(1.0);
-        if self.inlier_distance >= START_REJECT_DISTANCE {
-            return self.inlier_distance;
+        if self.reject_floor >= START_REJECT_DISTANCE {
+            return self.reject_floor;
         }
-        START_REJECT_DISTANCE * (self.inlier_distance / START_REJECT_DISTANCE).powf(t)
+        START_REJECT_DISTANCE * (self.reject_floor / START_REJECT_DISTANCE).powf(t)
     }
 
     fn ramp_done(&self, k: usize) -> bool {
@@ -312,6 +334,7 @@ impl<'a> Problem<'a> {
         let mut current = start;
         let mut visible = Visible::default();
         let mut source = Vec::with_capacity(cloud.len());
+        let mut normals = Vec::with_capacity(cloud.len());
         let mut target = Vec::with_capacity(cloud.len());
         for k in iterations {
             visible.update(self.samples, &current, self.camera);
@@ -322,23 +345,26 @@ impl<'a> Problem<'a> {
             let reject = self.reject_distance(k);
             let mesh_from_world = current.inverse();
             source.clear();
+            normals.clear();
             target.clear();
             for point in cloud {
                 let radius = self.search_radius.max(reject);
-                let Some(on_face) =
+                let Some((on_face, sample)) =
                     self.closest_on_surface(&tree, &visible, &mesh_from_world, *point, radius)
                 else {
                     continue;
                 };
                 if squared_distance(current.apply(on_face), *point) <= reject * reject {
                     source.push(on_face);
+                    normals.push(self.samples[sample].normal);
                     target.push(*point);
                 }
             }
             if source.len() < MIN_PAIRS {
                 return None;
             }
-            let next = umeyama(&source, &target)?;
+            let next = plane_step(&current, &source, &normals, &target)
+                .or_else(|| umeyama(&source, &target))?;
             let converged = self.ramp_done(k) && self.small_update(&current, &next);
             current = next;
             if converged {
@@ -358,20 +384,20 @@ impl<'a> Problem<'a> {
         mesh_from_world: &Similarity,
         point_in_world: [f64; 3],
         radius: f64,
-    ) -> Option<[f64; 3]> {
+    ) -> Option<([f64; 3], usize)> {
         let point_in_mesh = mesh_from_world.apply(point_in_world);
-        let mut best: Option<([f64; 3], f64)> = None;
+        let mut best: Option<([f64; 3], f64, usize)> = None;
         for (j, _) in tree.nearest_k_within::<FACE_CANDIDATES>(point_in_world, radius) {
             let Some(&sample) = visible.sample_index.get(j as usize) else {
                 break; // fewer candidates than slots
             };
             let on_face = closest_point_on_triangle(point_in_mesh, self.faces[sample]);
             let d2 = squared_distance(on_face, point_in_mesh);
-            if best.is_none_or(|(_, b)| d2 < b) {
-                best = Some((on_face, d2));
+            if best.is_none_or(|(_, b, _)| d2 < b) {
+                best = Some((on_face, d2, sample));
             }
         }
-        best.map(|(on_face, _)| on_face)
+        best.map(|(on_face, _, sample)| (on_face, sample))
     }
 
     fn small_update(&self, before: &Similarity, after: &Similarity) -> bool {
@@ -405,7 +431,7 @@ impl<'a> Problem<'a> {
             // Nearby samples find the faces; the distance is to the faces themselves, searched
             // beyond the inlier distance so that faces with no sample that close still count.
             let radius = self.search_radius;
-            if let Some(on_face) =
+            if let Some((on_face, _)) =
                 self.closest_on_surface(&tree, &visible, &mesh_from_world, *point, radius)
             {
                 let d2 = squared_distance(world_from_mesh.apply(on_face), *point);
@@ -461,6 +487,90 @@ impl Visible {
             }
         }
     }
+}
+
+/// Weight of the point-to-point term next to the point-to-plane one in [`plane_step`]: enough to
+/// hold a fit that slides along a flat face, small enough not to bring back its shrinking.
+const POINT_WEIGHT: f64 = 0.05;
+
+/// One Gauss–Newton step (every iteration; Umeyama's closed form only when this one is singular)
+/// of point-to-plane ICP with scale (Chen & Medioni 1992, with the scale
+/// as a 7th unknown): the small similarity about the targets' centroid m,
+/// c ↦ m + (1 + σ)·R(ω)·(c − m) + δ, minimising Σ (n·(c′ − q))² + w·‖c′ − q‖² over the pairs
+/// (c = `current` applied to a source point, n its face's normal, q its target).
+///
+/// Point-to-point updates (Umeyama) pull a partial view's fit smaller: the cloud's edge points
+/// match the mesh's edges, which gives the face's extent no push outwards, and with trimming
+/// the shrunken fit is self-consistent (the microwave's stopped at −12 % scale after 20
+/// iterations). Distances along the normal do not care where on the face a point lands, so the
+/// scale converges in a few steps. `None` when the system is singular.
+fn plane_step(
+    current: &Similarity,
+    source: &[[f64; 3]],
+    normals: &[[f64; 3]],
+    target: &[[f64; 3]],
+) -> Option<Similarity> {
+    use nalgebra::{SMatrix, SVector};
+    let n = source.len();
+    if n < 7 {
+        return None;
+    }
+    let m = target
+        .iter()
+        .map(|q| Vector3::from(*q))
+        .sum::<Vector3<f64>>()
+        / n as f64;
+    let mut a = SMatrix::<f64, 7, 7>::zeros();
+    let mut b = SVector::<f64, 7>::zeros();
+    let point_row = POINT_WEIGHT.sqrt();
+    let mut add = |row: SVector<f64, 7>, residual: f64| {
+        a += row * row.transpose();
+        b -= row * residual;
+    };
+    for ((p, normal), q) in source.iter().zip(normals).zip(target) {
+        let c = Vector3::from(current.apply(*p));
+        let q = Vector3::from(*q);
+        let normal = Vector3::from(current.rotate(*normal));
+        let d = c - m;
+        let e = c - q;
+        // Unknowns x = (σ, ω, δ): c′ − q ≈ e + σ·d + ω × d + δ.
+        let dxn = d.cross(&normal);
+        add(
+            SVector::<f64, 7>::from_column_slice(&[
+                normal.dot(&d),
+                dxn.x,
+                dxn.y,
+                dxn.z,
+                normal.x,
+                normal.y,
+                normal.z,
+            ]),
+            normal.dot(&e),
+        );
+        let rows = [
+            [d.x, 0.0, d.z, -d.y, 1.0, 0.0, 0.0],
+            [d.y, -d.z, 0.0, d.x, 0.0, 1.0, 0.0],
+            [d.z, d.y, -d.x, 0.0, 0.0, 0.0, 1.0],
+        ];
+        for (k, row) in rows.iter().enumerate() {
+            add(
+                SVector::<f64, 7>::from_column_slice(row) * point_row,
+                e[k] * point_row,
+            );
+        }
+    }
+    let x = a.cholesky()?.solve(&b);
+    if !x.iter().all(|v| v.is_finite()) || x[0] <= -0.5 {
+        return None;
+    }
+    let rotation = UnitQuaternion::from_scaled_axis(Vector3::new(x[1], x[2], x[3]));
+    let scale = 1.0 + x[0];
+    let update = Similarity {
+        scale,
+        rotation,
+        translation: m - rotation * m * scale + Vector3::new(x[4], x[5], x[6]),
+    };
+    Some(update.compose(current))
 }
 
 /// Uniform over SO(3) (Shoemake 1992).

@@ -11,6 +11,7 @@ use crate::inputs::mesh::load_mesh;
 use crate::math::quaternion_from_wxyz;
 use crate::plan::{Intrinsics, Pose};
 use crate::real2sim::cloud::back_project;
+use crate::real2sim::surface::exterior_samples;
 
 /// An axis-aligned box from `lo` to `hi`, outward winding, 12 triangles.
 fn push_box(mesh: &mut TriMesh, lo: [f64; 3], hi: [f64; 3]) {
@@ -80,7 +81,9 @@ fn partial_view(
         (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
     };
     let mut cloud = PointCloud::default();
-    for sample in sample_surface(mesh, 6000, 1234) {
+    // A camera sees the outside only: no points on the faces where the blocks meet.
+    let (samples, _) = exterior_samples(mesh, sample_surface(mesh, 6000, 1234));
+    for sample in samples {
         let point = world_from_mesh.apply(sample.point);
         let normal = world_from_mesh.rotate(sample.normal);
         let towards_camera = Vector3::from(camera) - Vector3::from(point);

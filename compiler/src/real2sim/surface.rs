@@ -45,6 +45,93 @@ pub fn sample_surface(mesh: &TriMesh, count: usize, seed: u64) -> Vec<SurfacePoi
         .collect()
 }
 
+/// Directions tried per sample by [`exterior_samples`]: the normal, then rings at these angles
+/// from it (radians) with this many directions each.
+const EXTERIOR_RINGS: [(f64, usize); 2] = [(0.6, 6), (1.2, 8)];
+
+/// What [`exterior_samples`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ExteriorReport {
+    /// Samples whose side of the surface no ray leaves: faces inside the mesh (between merged
+    /// parts, or of a sealed cavity), which no camera can see.
+    pub enclosed: usize,
+    /// Samples whose own side is enclosed but whose other side is open: the triangle is wound
+    /// inwards; the sample's normal was turned.
+    pub flipped: usize,
+}
+
+/// Keeps the samples a camera could see from somewhere outside the mesh: a sample stays when
+/// one of a fixed fan of rays from it, over the hemisphere of its normal, leaves the mesh
+/// without hitting it. Otherwise the other hemisphere is tried (a face wound inwards; its normal
+/// is turned), and a sample closed in on both sides is dropped. A closed box's inner wall, hidden
+/// behind its closed door, faces the camera by its normal and would otherwise attract the cloud
+/// (the microwave's fit went to 85 % scale into the cavity). Returns the samples unchanged when
+/// every one would be dropped, or when the mesh cannot be ray cast.
+pub fn exterior_samples(
+    mesh: &TriMesh,
+    samples: Vec<SurfacePoint>,
+) -> (Vec<SurfacePoint>, ExteriorReport) {
+    use parry3d::math::Vector;
+    use parry3d::query::{Ray, RayCast};
+    let mut report = ExteriorReport::default();
+    let vertices: Vec<Vector> = mesh
+        .vertices
+        .iter()
+        .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
+        .collect();
+    let Ok(shape) = parry3d::shape::TriMesh::new(vertices, mesh.triangles.clone()) else {
+        return (samples, report);
+    };
+    let aabb = shape.local_aabb();
+    let diagonal = (aabb.maxs - aabb.mins).length();
+    let offset = 1e-4 * diagonal;
+    let escapes = |point: [f64; 3], normal: [f64; 3]| {
+        let n = Vector::new(normal[0] as f32, normal[1] as f32, normal[2] as f32);
+        let p = Vector::new(point[0] as f32, point[1] as f32, point[2] as f32) + n * offset;
+        let helper = if n.x.abs() < 0.9 {
+            Vector::X
+        } else {
+            Vector::Y
+        };
+        let u = n.cross(helper).normalize();
+        let v = n.cross(u);
+        let mut directions = vec![n];
+        for (angle, count) in EXTERIOR_RINGS {
+            for k in 0..count {
+                let phi = std::f64::consts::TAU * k as f64 / count as f64;
+                let (s, c) = (angle.sin() as f32, angle.cos() as f32);
+                directions.push(n * c + (u * phi.cos() as f32 + v * phi.sin() as f32) * s);
+            }
+        }
+        directions.iter().any(|&d| {
+            shape
+                .cast_local_ray(&Ray::new(p, d), f32::MAX, false)
+                .is_none()
+        })
+    };
+    let mut kept = Vec::with_capacity(samples.len());
+    for sample in &samples {
+        if escapes(sample.point, sample.normal) {
+            kept.push(*sample);
+            continue;
+        }
+        let turned = sample.normal.map(|x| -x);
+        if escapes(sample.point, turned) {
+            report.flipped += 1;
+            kept.push(SurfacePoint {
+                normal: turned,
+                ..*sample
+            });
+        } else {
+            report.enclosed += 1;
+        }
+    }
+    if kept.is_empty() {
+        return (samples, ExteriorReport::default());
+    }
+    (kept, report)
+}
+
 struct Face {
     corners: [[f64; 3]; 3],
     normal: [f64; 3],
