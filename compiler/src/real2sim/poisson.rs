@@ -1,17 +1,21 @@
-//! The ZB-NoPrior baseline mesh: screened Poisson surface reconstruction of the single-view
-//! partial cloud, with no shape prior, closed into a watertight, outward-wound mesh.
+//! The ZB-NoPrior baseline mesh: screened Poisson surface reconstruction (Kazhdan & Hoppe 2013)
+//! of the single-view partial cloud, with no shape prior, closed into a watertight, outward-wound
+//! mesh.
 //!
-//! The `poisson_reconstruction` crate solves for the implicit function; its own marching cubes
-//! only covers cells near the samples and leaves open boundaries where the surface runs out of
-//! them. So the iso-surface is extracted here instead, on a regular grid over the cloud's
-//! bounding box plus a margin, by marching tetrahedra (a Kuhn split of every cube, consistent
-//! between neighbours, so the piecewise-linear level set is a closed manifold) with every node on
-//! the grid's boundary forced outside. The unseen back is whatever Poisson makes of it, cut off
-//! by that box.
+//! Solved here on a regular grid over the cloud's bounding box plus a margin: the oriented
+//! samples are splatted (trilinearly) into a vector field V pointing into the object, and the
+//! indicator χ solves the screened Poisson equation −Δχ + α·SᵀS·χ = −∇·V + α·Sᵀ·iso (S: the
+//! trilinear interpolation at the samples; iso: the mean of the unscreened χ there) by
+//! conjugate gradients, χ = 0 on the grid's boundary. The iso-surface is extracted on the same
+//! grid by marching tetrahedra (a Kuhn split of every cube, consistent between neighbours, so the
+//! piecewise-linear level set is a closed manifold) with every node on the grid's boundary forced
+//! outside. The unseen back is whatever Poisson makes of it, cut off by that box.
+//!
+//! The `poisson_reconstruction` crate (an adaptive octree solver) was used before: 10 s for a
+//! bowl at its depth 4 on this machine, with vertices up to 7.7 mm off a test sphere; the grid
+//! solver takes tens of milliseconds (docs/benchmarks.md).
 
 use std::collections::{BTreeMap, HashMap};
-
-use poisson_reconstruction::PoissonReconstruction;
 
 use crate::inputs::mesh::TriMesh;
 use crate::real2sim::cloud::PointCloud;
@@ -19,45 +23,32 @@ use crate::real2sim::cloud::PointCloud;
 /// Poisson needs a few dozen oriented samples to have a surface to fit.
 pub const MIN_POINTS: usize = 20;
 
-/// The cloud's largest extent in the solver's frame (measured: at 10 units the crate's solution
-/// is well scaled, about ±0.3 around the surface).
-const SOLVER_EXTENT: f64 = 10.0;
-
 /// Tuning for [`poisson_mesh`]; the defaults suit objects 5–30 cm across seen with 2k–40k points.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PoissonOptions {
     /// Edge of the voxel grid the cloud is averaged onto first (metres): bounds the run time by
     /// the object's surface area rather than by the camera's resolution.
     pub voxel_size: f64,
-    /// Depth of the multigrid solver: the finest cell is the cloud's largest extent / 2^depth.
-    pub max_depth: usize,
-    /// Solver depth at which the sample density is estimated (≤ `max_depth`); smaller is more
-    /// robust to holes and uneven sampling, larger keeps more detail.
-    pub density_estimation_depth: usize,
-    /// Screening weight: how strongly the surface is pulled through the samples (0 = plain
-    /// Poisson, which shrinks and smooths).
+    /// Screening weight α (in the unit-box convention of Kazhdan & Hoppe): how strongly the
+    /// surface is pulled through the samples (0 = plain Poisson, which shrinks and smooths).
     pub screening: f64,
-    /// Conjugate-gradient iterations per solver level.
-    pub relaxation_iterations: usize,
-    /// Cells along the longest side of the extraction box.
+    /// Cells along the longest side of the grid.
     pub grid_resolution: usize,
-    /// How far the extraction box reaches beyond the cloud's bounding box (metres): room for
-    /// Poisson to close the back, and the hard limit of the result.
+    /// How far the grid reaches beyond the cloud's bounding box (metres): room for Poisson to
+    /// close the back, and the hard limit of the result.
     pub margin: f64,
+    /// Conjugate-gradient iterations per solve, at most.
+    pub max_iterations: usize,
 }
 
 impl Default for PoissonOptions {
     fn default() -> Self {
         Self {
-            // Depth 4 over 6 mm voxels: the crate's solve time grows steeply with depth
-            // (slide_bowl, release: depth 4 ≈ 10 s, 5 ≈ 35 s, 6 ≈ 200 s on 2 cores).
-            voxel_size: 0.006,
-            max_depth: 4,
-            density_estimation_depth: 4,
-            screening: 0.5,
-            relaxation_iterations: 10,
-            grid_resolution: 32,
+            voxel_size: 0.004,
+            screening: 4.0,
+            grid_resolution: 48,
             margin: 0.015,
+            max_iterations: 400,
         }
     }
 }
@@ -95,41 +86,16 @@ pub fn poisson_mesh(cloud: &PointCloud, options: &PoissonOptions) -> Result<TriM
             reason: format!("the cloud spans only {extent:.4} m"),
         });
     }
-
-    // The crate's solver is not unit-free (in metres its solution overflows to ~1e36): solve in
-    // a frame where the cloud spans SOLVER_EXTENT units.
-    let solver_scale = SOLVER_EXTENT / extent;
-    let centre: [f64; 3] = std::array::from_fn(|k| 0.5 * (lo[k] + hi[k]));
-    let to_solver = move |p: [f64; 3]| -> [f64; 3] {
-        std::array::from_fn(|k| (p[k] - centre[k]) * solver_scale)
-    };
-    let points: Vec<_> = samples
-        .points
-        .iter()
-        .map(|&p| to_solver(p).into())
-        .collect();
-    let normals: Vec<_> = samples.normals.iter().map(|&n| n.into()).collect();
-    let solve = || {
-        PoissonReconstruction::from_points_and_normals(
-            &points,
-            &normals,
-            options.screening,
-            options.density_estimation_depth,
-            options.max_depth,
-            options.relaxation_iterations,
-        )
-    };
-    // The crate asserts on its inputs; a crash there must not take the compiler down.
-    let reconstruction =
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(solve)).map_err(|_| {
-            PoissonError::Degenerate {
-                reason: "the solver crashed on this cloud".into(),
-            }
-        })?;
-    let implicit = |p: [f64; 3]| reconstruction.eval(&to_solver(p).into());
-
-    let outside_sign = outside_sign(&samples, options.voxel_size, &implicit);
     let grid = Grid::around(lo, hi, options.margin, options.grid_resolution);
+    let chi = solve_indicator(&grid, &samples, options);
+    if !chi.iter().all(|v| v.is_finite()) {
+        return Err(PoissonError::Degenerate {
+            reason: "the solver diverged on this cloud".into(),
+        });
+    }
+    let iso = mean_at_samples(&grid, &chi, &samples.points);
+    let implicit = |p: [f64; 3]| interpolate(&grid, &chi, p) - iso;
+    let outside_sign = outside_sign(&samples, options.voxel_size, &implicit);
     let field = |p: [f64; 3]| outside_sign * implicit(p);
     let mesh = extract_closed_surface(&grid, &field, &samples.points);
     largest_shell(&mesh).ok_or_else(|| PoissonError::Degenerate {
@@ -137,19 +103,182 @@ pub fn poisson_mesh(cloud: &PointCloud, options: &PoissonOptions) -> Result<TriM
     })
 }
 
+/// The trilinear weights of `p` on the grid: the 8 nodes of its cell and their weights.
+fn trilinear(grid: &Grid, p: [f64; 3]) -> [(usize, f64); 8] {
+    let nodes = grid.nodes();
+    let mut base = [0usize; 3];
+    let mut frac = [0.0f64; 3];
+    for k in 0..3 {
+        let u = ((p[k] - grid.origin[k]) / grid.cell).clamp(0.0, grid.cells[k] as f64 - 1e-9);
+        base[k] = (u.floor() as usize).min(nodes[k] - 2);
+        frac[k] = u - base[k] as f64;
+    }
+    std::array::from_fn(|corner| {
+        let node: [usize; 3] = std::array::from_fn(|k| base[k] + (corner >> k & 1));
+        let weight: f64 = (0..3)
+            .map(|k| {
+                if corner >> k & 1 == 1 {
+                    frac[k]
+                } else {
+                    1.0 - frac[k]
+                }
+            })
+            .product();
+        (grid.node_id(node), weight)
+    })
+}
+
+fn interpolate(grid: &Grid, values: &[f64], p: [f64; 3]) -> f64 {
+    trilinear(grid, p)
+        .iter()
+        .map(|&(id, w)| w * values[id])
+        .sum()
+}
+
+fn mean_at_samples(grid: &Grid, values: &[f64], points: &[[f64; 3]]) -> f64 {
+    points
+        .iter()
+        .map(|&p| interpolate(grid, values, p))
+        .sum::<f64>()
+        / points.len().max(1) as f64
+}
+
+/// The indicator χ on the grid's nodes (unit-box coordinates: the grid's longest side is 1),
+/// zero on the boundary: first plain Poisson, then screened towards its mean at the samples.
+fn solve_indicator(grid: &Grid, samples: &PointCloud, options: &PoissonOptions) -> Vec<f64> {
+    let nodes = grid.nodes();
+    let count = nodes[0] * nodes[1] * nodes[2];
+    let h = 1.0 / options.grid_resolution as f64;
+    // Each sample stands for a voxel's area of surface, in unit-box units.
+    let box_side = grid.cell * options.grid_resolution as f64;
+    let area = (options.voxel_size / box_side).powi(2);
+    let weights: Vec<[(usize, f64); 8]> =
+        samples.points.iter().map(|&p| trilinear(grid, p)).collect();
+    // V: the inward normals, as a density (per unit volume).
+    let mut field = vec![[0.0f64; 3]; count];
+    for (w, n) in weights.iter().zip(&samples.normals) {
+        for &(id, wt) in w {
+            for k in 0..3 {
+                field[id][k] -= wt * n[k] * area / (h * h * h);
+            }
+        }
+    }
+    let stride = [1, nodes[0], nodes[0] * nodes[1]];
+    let interior = |id: usize| {
+        let node = [
+            id % nodes[0],
+            (id / nodes[0]) % nodes[1],
+            id / (nodes[0] * nodes[1]),
+        ];
+        (0..3).all(|k| node[k] > 0 && node[k] + 1 < nodes[k])
+    };
+    let is_interior: Vec<bool> = (0..count).map(interior).collect();
+    // The right-hand side −∇·V (central differences).
+    let mut rhs = vec![0.0; count];
+    for id in 0..count {
+        if !is_interior[id] {
+            continue;
+        }
+        let divergence: f64 = (0..3)
+            .map(|k| (field[id + stride[k]][k] - field[id - stride[k]][k]) / (2.0 * h))
+            .sum();
+        rhs[id] = -divergence;
+    }
+    // A·x = −Δx (7-point, Dirichlet zero outside the interior) + α·SᵀS·x.
+    let apply = |x: &[f64], alpha: f64, out: &mut [f64]| {
+        for id in 0..count {
+            out[id] = if is_interior[id] {
+                let mut sum = 6.0 * x[id];
+                for k in 0..3 {
+                    sum -= x[id + stride[k]] + x[id - stride[k]];
+                }
+                sum / (h * h)
+            } else {
+                0.0
+            };
+        }
+        if alpha > 0.0 {
+            for w in &weights {
+                let value: f64 = w.iter().map(|&(id, wt)| wt * x[id]).sum();
+                for &(id, wt) in w {
+                    if is_interior[id] {
+                        out[id] += alpha * wt * value;
+                    }
+                }
+            }
+        }
+    };
+    let mut chi = vec![0.0; count];
+    conjugate_gradient(&apply, 0.0, &rhs, &mut chi, options.max_iterations);
+    if options.screening > 0.0 {
+        let iso = mean_at_samples(grid, &chi, &samples.points);
+        // α per sample, as Kazhdan & Hoppe weight the screening by the samples' area.
+        let alpha = options.screening * area / (h * h * h);
+        let mut screened = rhs.clone();
+        for w in &weights {
+            for &(id, wt) in w {
+                if is_interior[id] {
+                    screened[id] += alpha * wt * iso;
+                }
+            }
+        }
+        conjugate_gradient(&apply, alpha, &screened, &mut chi, options.max_iterations);
+    }
+    chi
+}
+
+/// Conjugate gradients on the symmetric positive definite `apply(·, alpha)`, from `x`, until
+/// the residual falls by 1e-8 or `iterations` run out.
+fn conjugate_gradient(
+    apply: &impl Fn(&[f64], f64, &mut [f64]),
+    alpha: f64,
+    b: &[f64],
+    x: &mut [f64],
+    iterations: usize,
+) {
+    let n = b.len();
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mut ax = vec![0.0; n];
+    apply(x, alpha, &mut ax);
+    let mut r: Vec<f64> = b.iter().zip(&ax).map(|(b, a)| b - a).collect();
+    let mut p = r.clone();
+    let mut rr = dot(&r, &r);
+    let stop = 1e-16 * dot(b, b).max(1e-300);
+    let mut ap = vec![0.0; n];
+    for _ in 0..iterations {
+        if rr <= stop {
+            break;
+        }
+        apply(&p, alpha, &mut ap);
+        let pap = dot(&p, &ap);
+        if pap.is_nan() || pap <= 0.0 {
+            break;
+        }
+        let step = rr / pap;
+        for i in 0..n {
+            x[i] += step * p[i];
+            r[i] -= step * ap[i];
+        }
+        let next = dot(&r, &r);
+        let beta = next / rr;
+        rr = next;
+        for i in 0..n {
+            p[i] = r[i] + beta * p[i];
+        }
+    }
+}
+
 fn check_options(options: &PoissonOptions) -> Result<(), PoissonError> {
     let problem = if !(options.voxel_size > 0.0 && options.voxel_size.is_finite()) {
         Some("voxel_size must be a positive length")
     } else if !(options.margin >= 0.0 && options.margin.is_finite()) {
         Some("margin must be a non-negative length")
-    } else if options.density_estimation_depth > options.max_depth {
-        Some("density_estimation_depth must not exceed max_depth")
-    } else if !(1..=10).contains(&options.max_depth) {
-        Some("max_depth must be between 1 and 10")
-    } else if !(4..=512).contains(&options.grid_resolution) {
-        Some("grid_resolution must be between 4 and 512")
+    } else if !(4..=256).contains(&options.grid_resolution) {
+        Some("grid_resolution must be between 4 and 256")
     } else if !(options.screening >= 0.0 && options.screening.is_finite()) {
         Some("screening must be non-negative")
+    } else if options.max_iterations == 0 {
+        Some("max_iterations must be positive")
     } else {
         None
     };
@@ -633,10 +762,7 @@ mod tests {
         assert_watertight_outward(&mesh);
     }
 
-    /// Measured with the defaults: worst vertex 7.7 mm off the sphere (mean offset < 1 mm): the
-    /// crate's solution is noisy at this sampling. Kept as the target to reach.
     #[test]
-    #[ignore = "known gap: worst vertex 7.7 mm from the sphere, target 3 mm"]
     fn a_whole_sphere_gives_a_mesh_on_the_sphere() {
         let cloud = sphere_cloud(0.05, 8000, |_| true);
         let mesh = poisson_mesh(&cloud, &PoissonOptions::default()).unwrap();
