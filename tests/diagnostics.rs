@@ -383,3 +383,21 @@ case!(
     edit("goal:", "robot: {urdf: assets/gripper.urdf}\ngoal:")
 );
 case!(no_view_for_the_generated_mesh, edit("  view:\n    rgb: assets/view/rgb.png\n    depth: assets/view/depth.png\n    mask: assets/view/mask.png\n    camera:\n      intrinsics: {fx: 280, fy: 280, cx: 159.5, cy: 119.5, width: 320, height: 240}\n      look_at: {eye: [0.20, 0.0, 0.38], target: [0.55, 0.0, 0.03]}\n", "").replace("[zb_noprior, oracle_mesh]", "[oracle_mesh]"));
+case!(
+    no_generated_mesh_and_no_generate,
+    edit("    generated: assets/bowl/generated.obj\n", "")
+);
+case!(
+    generated_mesh_and_generate_both,
+    edit(
+        "    generated: assets/bowl/generated.obj\n",
+        "    generated: assets/bowl/generated.obj\n    generate: true\n"
+    )
+);
+case!(
+    generate_true_compiles_without_a_mesh_file,
+    edit(
+        "    generated: assets/bowl/generated.obj\n",
+        "    generate: true\n"
+    )
+);

@@ -151,3 +151,136 @@ fn a_mask_over_no_object_is_a_located_error() {
     );
     assert!(!out.join("plan.json").exists());
 }
+
+/// `zerobot real2sim` on `task` with the environment `env` (the generator variables are cleared
+/// first, and the config file is pointed at `config`).
+fn real2sim_with(task: &Path, out: &Path, config: &Path, env: &[(&str, &str)]) -> Output {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_zerobot"));
+    command
+        .args([
+            "real2sim",
+            task.to_str().unwrap(),
+            "--allow-outside-root",
+            "-o",
+        ])
+        .arg(out)
+        .arg("--json")
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env_remove("ZEROBOT_IMAGE_TO_3D")
+        .env("ZEROBOT_CONFIG", config);
+    for (key, value) in env {
+        command.env(key, value);
+    }
+    command.output().expect("zerobot runs")
+}
+
+#[cfg(unix)]
+#[test]
+fn the_image_to_3d_generator_makes_the_mesh_once_and_fails_clearly() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::TempDir::new().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mask = root.join("tasks/assets/slide_bowl/view/mask.png");
+    let task = bowl_task(dir.path(), mask.to_str().unwrap());
+    let text = std::fs::read_to_string(&task).unwrap();
+    let generated_line = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("generated:"))
+        .unwrap()
+        .to_owned();
+    std::fs::write(&task, text.replace(&generated_line, "    generate: true")).unwrap();
+    // A stand-in generator: checks its arguments, counts its runs, writes the bowl's mesh.
+    let calls = dir.path().join("calls");
+    let script = dir.path().join("generate.sh");
+    std::fs::write(
+        &script,
+        format!(
+            "#!/bin/sh\nset -e\n[ \"$1\" = --quality ] && shift 2\ncase \"$1:$2:$3\" in */rgb.png:*/mask.png:/*.obj) ;; *) echo \"bad arguments $*\" >&2; exit 3;; esac\necho run >> {}\ncp {} \"$3\"\n",
+            calls.display(),
+            root.join("tasks/assets/objects/bowl/generated.obj").display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let no_config = dir.path().join("no-config.json");
+    let out = dir.path().join("build");
+    let program = script.to_str().unwrap();
+
+    // Set by the environment: the mesh is made, fitted like a generated one, and cached.
+    let first = real2sim_with(&task, &out, &no_config, &[("ZEROBOT_IMAGE_TO_3D", program)]);
+    assert_eq!(
+        first.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let fits = json_lines(&first);
+    let generated = fits
+        .iter()
+        .find(|f| f["source"] == "generated")
+        .expect("fitted");
+    let size_error = generated["scale_error_rel"].as_f64().unwrap();
+    assert!(size_error.abs() < 0.03, "size error {size_error}");
+    let second = real2sim_with(&task, &out, &no_config, &[("ZEROBOT_IMAGE_TO_3D", program)]);
+    assert_eq!(second.status.code(), Some(0));
+    assert_eq!(
+        std::fs::read_to_string(&calls).unwrap(),
+        "run\n",
+        "ran once"
+    );
+
+    // Set by the config file, with arguments before the paths; a fresh build directory runs it.
+    let config = dir.path().join("config.json");
+    std::fs::write(
+        &config,
+        serde_json::json!({"image_to_3d": {"program": program, "args": ["--quality", "high"]}})
+            .to_string(),
+    )
+    .unwrap();
+    let from_config = real2sim_with(&task, &dir.path().join("build2"), &config, &[]);
+    assert_eq!(
+        from_config.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&from_config.stderr)
+    );
+    assert_eq!(std::fs::read_to_string(&calls).unwrap(), "run\nrun\n");
+
+    // Not set: a located error that says how to set it.
+    let unset = real2sim_with(&task, &dir.path().join("build3"), &no_config, &[]);
+    assert_eq!(unset.status.code(), Some(1));
+    // (--json: the diagnostics are one JSON object on stdout.)
+    let report = String::from_utf8_lossy(&unset.stdout);
+    assert!(
+        report.contains(r#""code":"compiler::generator_not_set""#),
+        "{report}"
+    );
+    assert!(report.contains("ZEROBOT_IMAGE_TO_3D=PROGRAM"), "{report}");
+    assert!(
+        report.contains(r#""line":20"#),
+        "located at `generate`: {report}"
+    );
+
+    // A generator that fails: its exit status and the end of its standard error.
+    let broken = dir.path().join("broken.sh");
+    std::fs::write(
+        &broken,
+        "#!/bin/sh\necho 'loading model' >&2\necho 'CUDA out of memory' >&2\nexit 2\n",
+    )
+    .unwrap();
+    std::fs::set_permissions(&broken, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let failed = real2sim_with(
+        &task,
+        &dir.path().join("build4"),
+        &no_config,
+        &[("ZEROBOT_IMAGE_TO_3D", broken.to_str().unwrap())],
+    );
+    assert_eq!(failed.status.code(), Some(1));
+    let report = String::from_utf8_lossy(&failed.stdout);
+    assert!(
+        report.contains(r#""code":"compiler::generator_failed""#),
+        "{report}"
+    );
+    assert!(report.contains("CUDA out of memory"), "{report}");
+    assert!(report.contains("exit status: 2"), "{report}");
+}

@@ -132,6 +132,9 @@ pub enum ObjectMesh {
     /// The image-to-3D mesh; scale and `world_from_object` are recovered by real2sim (ICP
     /// against the view's depth cloud).
     Generated { path: String },
+    /// The mesh the user's image-to-3D generator makes from the view's RGB image and mask
+    /// (`object.mesh.generate: true`); then as `generated`.
+    ImageTo3d,
     /// The reference (scanned) mesh, metric, in the object frame.
     Reference { path: String },
     /// A Poisson surface reconstructed from the view's partial cloud (ZB-NoPrior).

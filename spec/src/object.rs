@@ -83,12 +83,29 @@ pub struct IntrinsicsSpec {
 #[serde(deny_unknown_fields)]
 pub struct MeshSpec {
     /// The mesh an image-to-3D model produced from the view. Its scale and frame are unknown:
-    /// real2sim recovers them against the depth cloud.
-    pub generated: Sp<String>,
+    /// real2sim recovers them against the depth cloud. Give this or `generate: true`.
+    #[serde(default)]
+    pub generated: Option<Sp<String>>,
+    /// Run the user's image-to-3D generator on the view's RGB image and mask to make the
+    /// generated mesh (the program is a user setting, never part of the task file: the
+    /// `ZEROBOT_IMAGE_TO_3D` environment variable or the `image_to_3d` entry of the zerobot
+    /// config file; see docs/real2sim.md). Give this or `generated`.
+    #[serde(default)]
+    pub generate: Option<Sp<bool>>,
     /// The true (e.g. scanned) shape in metres: the `oracle_mesh` baseline and the
     /// sim-to-real stand-in evaluation use it.
     #[serde(default)]
     pub reference: Option<Sp<String>>,
+}
+
+impl MeshSpec {
+    /// Where diagnostics about the generated mesh point: `generated`, else `generate`.
+    pub fn generated_span(&self) -> Option<crate::span::Span> {
+        self.generated
+            .as_ref()
+            .map(|g| g.span)
+            .or(self.generate.as_ref().map(|g| g.span))
+    }
 }
 
 /// Physical properties. As in the paper, the mass is a constant, not estimated.

@@ -9,13 +9,13 @@ use crate::defaults;
 use crate::inputs::image::{ImageError, load_depth, load_mask, load_rgb};
 use crate::inputs::mesh::{MeshError, load_mesh};
 use crate::math::{clean_zero, look_at, wxyz};
-use crate::plan::{Intrinsics, Pose, ViewConfig};
+use crate::plan::{Intrinsics, ObjectMesh, Pose, ViewConfig};
 
 /// The object's checked parts.
 pub(crate) struct LoweredObject {
     pub name: String,
     pub view: Option<ViewConfig>,
-    pub generated: Option<String>,
+    pub generated: Option<ObjectMesh>,
     pub reference: Option<String>,
     pub mass: f64,
     pub friction: f64,
@@ -28,18 +28,52 @@ pub(crate) fn lower_object(lowerer: &mut Lowerer, object: &ObjectSpec) -> Lowere
         .view
         .as_ref()
         .and_then(|view| lower_view(lowerer, view));
+    let mesh_span = object.mesh.generated_span().unwrap_or(object.name.span);
     if object.view.is_none() {
         lowerer.report(
             Diagnostic::new(
                 "compiler::view_required",
-                object.mesh.generated.span,
+                mesh_span,
                 "the generated mesh's scale and frame are unknown, and the task has no `object.view` to recover them from",
             )
             .label("scale and pose unknown")
             .help("add `object.view` (RGB, 16-bit depth, mask, camera): real2sim aligns the mesh to the view's depth cloud"),
         );
     }
-    let generated = mesh_file(lowerer, "object.mesh.generated", &object.mesh.generated);
+    let generate = object.mesh.generate.as_ref().filter(|g| g.value);
+    let generated = match (&object.mesh.generated, generate) {
+        (Some(path), None) => mesh_file(lowerer, "object.mesh.generated", path)
+            .map(|path| ObjectMesh::Generated { path }),
+        (None, Some(_)) => Some(ObjectMesh::ImageTo3d),
+        (Some(path), Some(generate)) => {
+            lowerer.report(
+                Diagnostic::new(
+                    "compiler::mesh_source_conflict",
+                    generate.span,
+                    format!(
+                        "`object.mesh` gives both a generated mesh (`{}`) and `generate: true`",
+                        path.value
+                    ),
+                )
+                .label("generate the mesh")
+                .related(path.span, "or use this one")
+                .help("keep one: `generated: PATH` for a mesh made beforehand, or `generate: true` to run the image-to-3D generator"),
+            );
+            None
+        }
+        (None, None) => {
+            lowerer.report(
+                Diagnostic::new(
+                    "compiler::mesh_source_missing",
+                    object.name.span,
+                    "the object has no generated mesh: `object.mesh` needs `generated: PATH` or `generate: true`",
+                )
+                .label("this object")
+                .help("give the mesh an image-to-3D model made from the view (`generated: PATH`), or `generate: true` to run your generator (docs/real2sim.md)"),
+            );
+            None
+        }
+    };
     let reference = object
         .mesh
         .reference

@@ -87,7 +87,7 @@ pub fn lower_task(input: &LowerInput) -> Result<Plan, Vec<Diagnostic>> {
         gravity: defaults::GRAVITY,
         object: ObjectBody {
             name: object.name.clone(),
-            mesh: ObjectMesh::Generated { path: generated },
+            mesh: generated,
             mass: object.mass,
             friction: object.friction,
             restitution: object.restitution,

@@ -4,7 +4,9 @@
 
 pub mod clean;
 pub mod cloud;
+pub mod decimate;
 pub mod decompose;
+pub mod generator;
 pub mod icp;
 mod kdtree;
 pub mod library;

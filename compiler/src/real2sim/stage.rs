@@ -10,7 +10,9 @@ use zerobot_spec::{Diagnostic, Span, TaskFile};
 
 use super::clean::{MeshReport, clean_mesh};
 use super::cloud::{PointCloud, back_project};
+use super::decimate::{DECIMATE_ABOVE, DECIMATE_TARGET, decimate};
 use super::decompose::{convex_decomposition, write_hulls};
+use super::generator::{ENV_VAR as GENERATOR_ENV_VAR, GeneratorError, find_setting, generate};
 use super::icp::{AlignOptions, align};
 use super::library::{load_library, rank_by_similarity};
 use super::metrics::{bbox, bbox_diagonal, chamfer, fit_quality};
@@ -23,7 +25,7 @@ use crate::math::{clean_zero, wxyz};
 use crate::plan::{ObjectAssets, ObjectMesh, Plan, Pose, ViewConfig};
 
 /// Bumped when the stage's outputs change for the same inputs (invalidates every cache).
-pub const STAGE_VERSION: u32 = 2;
+pub const STAGE_VERSION: u32 = 3;
 /// A fit that explains less of the cloud than this is refused.
 pub const MIN_FITNESS: f64 = 0.8;
 /// Metres: cloud points this close to the fitted surface count as explained.
@@ -67,6 +69,10 @@ pub struct MeshVariantReport {
 /// The source mesh's cleaning report.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MeshReportJson {
+    /// Triangles of the source before decimation, when it had more than
+    /// [`DECIMATE_ABOVE`] (vertex clustering down to [`DECIMATE_TARGET`]); absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decimated_from: Option<usize>,
     pub welded_vertices: usize,
     pub degenerate_triangles: usize,
     pub boundary_edges: usize,
@@ -78,6 +84,7 @@ pub struct MeshReportJson {
 impl From<&MeshReport> for MeshReportJson {
     fn from(r: &MeshReport) -> Self {
         Self {
+            decimated_from: None,
             welded_vertices: r.welded_vertices,
             degenerate_triangles: r.degenerate_triangles,
             boundary_edges: r.boundary_edges,
@@ -129,7 +136,7 @@ pub fn run_stage(
         }
     }
     let mut reports = Vec::new();
-    let mut reference_in_world: Option<TriMesh> = None;
+    let mut reference_in_world: Option<(TriMesh, PathBuf)> = None;
     let mut problems = Vec::new();
     // The reference first: the others are compared against it.
     sources.sort_by_key(|(mesh, _)| !matches!(mesh, ObjectMesh::Reference { .. }));
@@ -153,9 +160,22 @@ pub fn run_stage(
             ),
         );
     }
-    for (mesh, users) in &sources {
-        let started = Instant::now();
-        let fitted = match fit_source(mesh, &cloud, &view, plan, input, &view_key, max_hulls) {
+    // The sources are fitted in parallel (one fit's convex decomposition is single-threaded, so
+    // it overlaps another's ICP), then compared with the reference in order.
+    let fits: Vec<(Result<Fitted, Diagnostic>, f64)> = {
+        use rayon::prelude::*;
+        let plan: &Plan = plan;
+        sources
+            .par_iter()
+            .map(|(mesh, _)| {
+                let started = Instant::now();
+                let fitted = fit_source(mesh, &cloud, &view, plan, input, &view_key, max_hulls);
+                (fitted, started.elapsed().as_secs_f64())
+            })
+            .collect()
+    };
+    for ((mesh, users), (fitted, seconds)) in sources.iter().zip(fits) {
+        let fitted = match fitted {
             Ok(fitted) => fitted,
             Err(problem) => {
                 problems.push(problem);
@@ -164,14 +184,13 @@ pub fn run_stage(
         };
         let mesh_in_world = world_mesh(&fitted.metric, &fitted.cached.assets.world_from_object);
         if matches!(mesh, ObjectMesh::Reference { .. }) {
-            reference_in_world = Some(mesh_in_world.clone());
+            reference_in_world = Some((mesh_in_world.clone(), fitted.dir.clone()));
         }
-        let (scale_error_rel, chamfer_m) = match (&reference_in_world, mesh) {
-            (Some(reference), _) => (
-                Some(bbox_diagonal(&fitted.metric) / bbox_diagonal(reference) - 1.0),
-                Some(chamfer(&mesh_in_world, reference)),
-            ),
-            _ => (None, None),
+        let (scale_error_rel, chamfer_m) = match &reference_in_world {
+            Some((reference, reference_dir)) => {
+                compare_with_reference(&fitted.dir, &mesh_in_world, reference, reference_dir)
+            }
+            None => (None, None),
         };
         let asset_dir = fitted.dir.clone();
         for &user in users {
@@ -196,7 +215,7 @@ pub fn run_stage(
             mesh: fitted.cached.assets.mesh.clone(),
             report_png: relative(input.out_dir, &asset_dir.join("report.png")),
             cached: fitted.from_cache,
-            seconds: started.elapsed().as_secs_f64(),
+            seconds,
         });
     }
     if problems.is_empty() {
@@ -204,6 +223,37 @@ pub fn run_stage(
     } else {
         Err(problems)
     }
+}
+
+/// The size error and Chamfer distance of a fit against the reference's, both in the world frame
+/// (a mesh's own frame's box depends on how that frame is turned: a generated mesh comes yawed).
+/// Cached next to the fit, per reference fit: a cached compile does not recompute them.
+fn compare_with_reference(
+    dir: &Path,
+    mesh_in_world: &TriMesh,
+    reference: &TriMesh,
+    reference_dir: &Path,
+) -> (Option<f64>, Option<f64>) {
+    let name = reference_dir
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let path = dir.join(format!("versus-{name}.json"));
+    if let Some([scale, chamfer_m]) = std::fs::read(&path)
+        .ok()
+        .and_then(|bytes| serde_json::from_slice::<[f64; 2]>(&bytes).ok())
+    {
+        return (Some(scale), Some(chamfer_m));
+    }
+    let scale = bbox_diagonal(mesh_in_world) / bbox_diagonal(reference) - 1.0;
+    let chamfer_m = chamfer(mesh_in_world, reference);
+    // A lost write only costs the next compile the computation.
+    let _ = write_atomic(
+        &path,
+        serde_json::to_string(&[scale, chamfer_m])
+            .unwrap_or_default()
+            .as_bytes(),
+    );
+    (Some(scale), Some(chamfer_m))
 }
 
 struct Fitted {
@@ -272,8 +322,8 @@ fn span_of_mesh(task: &TaskFile, mesh: &ObjectMesh) -> Span {
             .mesh
             .reference
             .as_ref()
-            .map_or(task.object.mesh.generated.span, |r| r.span),
-        ObjectMesh::Generated { .. } => task.object.mesh.generated.span,
+            .map_or(generated_span(task), |r| r.span),
+        ObjectMesh::Generated { .. } | ObjectMesh::ImageTo3d => generated_span(task),
         ObjectMesh::PoissonFromView | ObjectMesh::NearestInLibrary { .. } => task
             .baselines
             .as_ref()
@@ -288,8 +338,35 @@ fn span_of_mesh(task: &TaskFile, mesh: &ObjectMesh) -> Span {
                     .find(|b| b.value.as_str() == wanted)
                     .map(|b| b.span)
             })
-            .unwrap_or(task.object.mesh.generated.span),
+            .unwrap_or(generated_span(task)),
     }
+}
+
+/// Cleans a source mesh, decimating it first when it has more than [`DECIMATE_ABOVE`]
+/// triangles.
+fn prepare_mesh(raw: &TriMesh) -> (TriMesh, MeshReportJson) {
+    let (clean, report) = clean_mesh(raw);
+    if clean.triangles.len() <= DECIMATE_ABOVE {
+        return (clean, MeshReportJson::from(&report));
+    }
+    match decimate(&clean, DECIMATE_TARGET) {
+        Some((small, decimation)) => {
+            // The report stays the source's (its holes are the user's to know about).
+            let (small, _) = clean_mesh(&small);
+            let mut json = MeshReportJson::from(&report);
+            json.decimated_from = Some(decimation.triangles_before);
+            (small, json)
+        }
+        None => (clean, MeshReportJson::from(&report)),
+    }
+}
+
+/// Where the generated mesh is named in the task (`generated:` or `generate:`).
+fn generated_span(task: &TaskFile) -> Span {
+    task.object
+        .mesh
+        .generated_span()
+        .unwrap_or(task.object.name.span)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -308,12 +385,53 @@ fn fit_source(
             .label("this mesh")
             .help(help.to_owned())
     };
+    // The generator's mesh, made (or taken from its cache) before anything else.
+    let produced = match mesh {
+        ObjectMesh::ImageTo3d => {
+            let found = find_setting().map_err(|e| match e {
+                GeneratorError::NotSet { .. } => Diagnostic::new(
+                    "compiler::generator_not_set",
+                    span,
+                    format!("the task asks for a generated mesh (`generate: true`), but {e}"),
+                )
+                .label("generate the mesh")
+                .help(format!(
+                    "set {GENERATOR_ENV_VAR}=PROGRAM (run as `PROGRAM RGB MASK OUTPUT.obj`) or add `image_to_3d` to the config file (docs/real2sim.md); or give `generated: PATH`"
+                )),
+                other => fail(
+                    "compiler::generator_failed",
+                    other.to_string(),
+                    "fix the generator setting (docs/real2sim.md)",
+                ),
+            })?;
+            let made = generate(
+                &found,
+                &input.task_dir.join(&view.rgb),
+                &input.task_dir.join(&view.mask),
+                input.out_dir,
+            )
+            .map_err(|e| {
+                fail(
+                    "compiler::generator_failed",
+                    e.to_string(),
+                    "run the generator by hand on the view's RGB and mask to see what goes wrong",
+                )
+            })?;
+            Some(made.mesh)
+        }
+        _ => None,
+    };
     let source_hash = match mesh {
         ObjectMesh::Generated { path } | ObjectMesh::Reference { path } => plan
             .inputs
             .iter()
             .find(|i| &i.path == path)
             .map(|i| i.blake3.clone())
+            .unwrap_or_default(),
+        ObjectMesh::ImageTo3d => produced
+            .as_ref()
+            .and_then(|p| std::fs::read(p).ok())
+            .map(|bytes| blake3::hash(&bytes).to_hex().to_string())
             .unwrap_or_default(),
         ObjectMesh::PoissonFromView => "poisson".to_owned(),
         ObjectMesh::NearestInLibrary { library } => format!(
@@ -340,15 +458,23 @@ fn fit_source(
         ..AlignOptions::default()
     };
     let (source, raw, input_report, runner_up_gap, world_from_mesh) = match mesh {
-        ObjectMesh::Generated { path } | ObjectMesh::Reference { path } => {
-            let raw = load_mesh(&input.task_dir.join(path)).map_err(|e| {
+        ObjectMesh::Generated { .. } | ObjectMesh::Reference { .. } | ObjectMesh::ImageTo3d => {
+            let (disk, path) = match (mesh, &produced) {
+                (ObjectMesh::Generated { path } | ObjectMesh::Reference { path }, _) => {
+                    (input.task_dir.join(path), path.clone())
+                }
+                (_, Some(made)) => (made.clone(), made.display().to_string()),
+                _ => (PathBuf::new(), String::new()),
+            };
+            let path = &path;
+            let raw = load_mesh(&disk).map_err(|e| {
                 fail(
                     "compiler::mesh_decode",
                     format!("`{path}`: {e}"),
                     "re-export the mesh",
                 )
             })?;
-            let (clean, report) = clean_mesh(&raw);
+            let (clean, report) = prepare_mesh(&raw);
             let fit = align(&clean, cloud, camera, &options).map_err(|e| {
                 fail(
                     "compiler::alignment_failed",
@@ -364,7 +490,7 @@ fn fit_source(
             (
                 source.to_owned(),
                 clean,
-                Some(MeshReportJson::from(&report)),
+                Some(report.clone()),
                 Some(fit.runner_up_gap),
                 fit.world_from_mesh,
             )
@@ -400,7 +526,7 @@ fn fit_source(
                         "add meshes to the library",
                     )
                 })?;
-            let (clean, report) = clean_mesh(&best.mesh);
+            let (clean, report) = prepare_mesh(&best.mesh);
             let fit = align(&clean, cloud, camera, &options).map_err(|e| {
                 fail(
                     "compiler::alignment_failed",
@@ -414,7 +540,7 @@ fn fit_source(
             (
                 format!("nearest_in_library:{}", best.name),
                 clean,
-                Some(MeshReportJson::from(&report)),
+                Some(report.clone()),
                 Some(fit.runner_up_gap),
                 fit.world_from_mesh,
             )
