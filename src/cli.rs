@@ -455,6 +455,10 @@ fn real2sim(task: &Path, output: Option<&Path>, json: bool, flags: &PathFlags) -
                 "scale_error_rel": report.scale_error_rel,
                 "chamfer_m": report.chamfer_m,
                 "hulls": report.hulls,
+                "triangles": report.triangles,
+                "input_mesh": report.input_mesh,
+                "mesh": report.mesh,
+                "report_png": report.report_png,
                 "cached": report.cached,
                 "seconds": report.seconds,
             });

@@ -284,3 +284,107 @@ fn the_image_to_3d_generator_makes_the_mesh_once_and_fails_clearly() {
     assert!(report.contains("CUDA out of memory"), "{report}");
     assert!(report.contains("exit status: 2"), "{report}");
 }
+
+/// Each triangle split into four at its edge midpoints (shared midpoints, so the surface stays
+/// closed where it was).
+fn subdivide(
+    mesh: &zerobot_compiler::inputs::mesh::TriMesh,
+) -> zerobot_compiler::inputs::mesh::TriMesh {
+    let mut out = zerobot_compiler::inputs::mesh::TriMesh {
+        vertices: mesh.vertices.clone(),
+        triangles: Vec::with_capacity(mesh.triangles.len() * 4),
+    };
+    let mut midpoints = std::collections::HashMap::new();
+    let mut midpoint = |a: u32, b: u32, out: &mut zerobot_compiler::inputs::mesh::TriMesh| {
+        *midpoints.entry((a.min(b), a.max(b))).or_insert_with(|| {
+            let (p, q) = (out.vertices[a as usize], out.vertices[b as usize]);
+            out.vertices
+                .push(std::array::from_fn(|k| 0.5 * (p[k] + q[k])));
+            out.vertices.len() as u32 - 1
+        })
+    };
+    for &[a, b, c] in &mesh.triangles {
+        let (ab, bc, ca) = (
+            midpoint(a, b, &mut out),
+            midpoint(b, c, &mut out),
+            midpoint(c, a, &mut out),
+        );
+        out.triangles
+            .extend([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
+    }
+    out
+}
+
+#[test]
+fn an_oversized_generated_mesh_is_decimated_and_still_fits() {
+    use std::io::Write;
+    let dir = tempfile::TempDir::new().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut mesh = zerobot_compiler::inputs::mesh::load_mesh(
+        &root.join("tasks/assets/objects/bowl/generated.obj"),
+    )
+    .unwrap();
+    while mesh.triangles.len() <= 200_000 {
+        mesh = subdivide(&mesh);
+    }
+    let dense = dir.path().join("dense.obj");
+    let mut file = std::io::BufWriter::new(std::fs::File::create(&dense).unwrap());
+    for v in &mesh.vertices {
+        writeln!(file, "v {} {} {}", v[0], v[1], v[2]).unwrap();
+    }
+    for t in &mesh.triangles {
+        writeln!(file, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1).unwrap();
+    }
+    drop(file);
+    let mask = root.join("tasks/assets/slide_bowl/view/mask.png");
+    let task = bowl_task(dir.path(), mask.to_str().unwrap());
+    let text = std::fs::read_to_string(&task).unwrap();
+    let generated_line = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("generated:"))
+        .unwrap()
+        .to_owned();
+    std::fs::write(
+        &task,
+        text.replace(
+            &generated_line,
+            &format!("    generated: {}", dense.display()),
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("build");
+    let output = zerobot(&[
+        "real2sim",
+        task.to_str().unwrap(),
+        "--allow-outside-root",
+        "-o",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let fits = json_lines(&output);
+    let generated = fits
+        .iter()
+        .find(|f| f["source"] == "generated")
+        .expect("fitted");
+    assert_eq!(
+        generated["input_mesh"]["decimated_from"].as_u64(),
+        Some(mesh.triangles.len() as u64),
+        "{generated}"
+    );
+    assert!(
+        generated["triangles"].as_u64().unwrap() <= 100_000,
+        "{generated}"
+    );
+    let size_error = generated["scale_error_rel"].as_f64().unwrap();
+    assert!(size_error.abs() < 0.03, "size error {size_error}");
+    assert!(
+        generated["chamfer_m"].as_f64().unwrap() < 0.005,
+        "{generated}"
+    );
+}

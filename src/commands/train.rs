@@ -229,7 +229,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         if outcome.reached_threshold {
             "reached the success threshold"
         } else {
-            "stopped at the budget"
+            "stopped at the time limit or --max-iterations"
         },
         outcome.iterations,
         outcome.env_steps,
