@@ -283,6 +283,30 @@ fn the_image_to_3d_generator_makes_the_mesh_once_and_fails_clearly() {
     );
     assert!(report.contains("CUDA out of memory"), "{report}");
     assert!(report.contains("exit status: 2"), "{report}");
+
+    // A generator that hangs (in a child of its wrapper script) is stopped at its timeout.
+    let hangs = dir.path().join("hangs.sh");
+    std::fs::write(
+        &hangs,
+        "#!/bin/sh
+sleep 60
+",
+    )
+    .unwrap();
+    std::fs::set_permissions(&hangs, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let slow_config = dir.path().join("slow.json");
+    std::fs::write(
+        &slow_config,
+        serde_json::json!({"image_to_3d": {"program": hangs.to_str().unwrap(), "timeout_s": 1}})
+            .to_string(),
+    )
+    .unwrap();
+    let started = std::time::Instant::now();
+    let timed_out = real2sim_with(&task, &dir.path().join("build5"), &slow_config, &[]);
+    assert_eq!(timed_out.status.code(), Some(1));
+    let report = String::from_utf8_lossy(&timed_out.stdout);
+    assert!(report.contains("ran longer than 1 s"), "{report}");
+    assert!(started.elapsed().as_secs() < 20, "{:?}", started.elapsed());
 }
 
 /// Each triangle split into four at its edge midpoints (shared midpoints, so the surface stays
