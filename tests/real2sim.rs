@@ -32,6 +32,31 @@ fn bowl_task(dir: &Path, mask: &str) -> PathBuf {
     path
 }
 
+/// The `real2sim --json` line of the generated mesh's fit, after checking the run succeeded.
+fn generated_fit(output: &Output) -> serde_json::Value {
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    json_lines(output)
+        .into_iter()
+        .find(|f| f["source"] == "generated")
+        .expect("the generated mesh is fitted")
+}
+
+/// Rewrites the `generated:` line of the task at `task` to `line`.
+fn replace_generated(task: &Path, line: &str) {
+    let text = std::fs::read_to_string(task).unwrap();
+    let generated_line = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("generated:"))
+        .unwrap()
+        .to_owned();
+    std::fs::write(task, text.replace(&generated_line, line)).unwrap();
+}
+
 fn json_lines(output: &Output) -> Vec<serde_json::Value> {
     String::from_utf8_lossy(&output.stdout)
         .lines()
@@ -182,13 +207,7 @@ fn the_image_to_3d_generator_makes_the_mesh_once_and_fails_clearly() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mask = root.join("tasks/assets/slide_bowl/view/mask.png");
     let task = bowl_task(dir.path(), mask.to_str().unwrap());
-    let text = std::fs::read_to_string(&task).unwrap();
-    let generated_line = text
-        .lines()
-        .find(|l| l.trim_start().starts_with("generated:"))
-        .unwrap()
-        .to_owned();
-    std::fs::write(&task, text.replace(&generated_line, "    generate: true")).unwrap();
+    replace_generated(&task, "    generate: true");
     // A stand-in generator: checks its arguments, counts its runs, writes the bowl's mesh.
     let calls = dir.path().join("calls");
     let script = dir.path().join("generate.sh");
@@ -208,17 +227,7 @@ fn the_image_to_3d_generator_makes_the_mesh_once_and_fails_clearly() {
 
     // Set by the environment: the mesh is made, fitted like a generated one, and cached.
     let first = real2sim_with(&task, &out, &no_config, &[("ZEROBOT_IMAGE_TO_3D", program)]);
-    assert_eq!(
-        first.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&first.stderr)
-    );
-    let fits = json_lines(&first);
-    let generated = fits
-        .iter()
-        .find(|f| f["source"] == "generated")
-        .expect("fitted");
+    let generated = generated_fit(&first);
     let size_error = generated["scale_error_rel"].as_f64().unwrap();
     assert!(size_error.abs() < 0.03, "size error {size_error}");
     let second = real2sim_with(&task, &out, &no_config, &[("ZEROBOT_IMAGE_TO_3D", program)]);
@@ -284,15 +293,10 @@ fn the_image_to_3d_generator_makes_the_mesh_once_and_fails_clearly() {
     assert!(report.contains("CUDA out of memory"), "{report}");
     assert!(report.contains("exit status: 2"), "{report}");
 
-    // A generator that hangs (in a child of its wrapper script) is stopped at its timeout.
+    // A generator that hangs is stopped at its timeout (the wrapper `exec`s, as docs/real2sim.md
+    // asks, so the process zerobot started is the one that hangs).
     let hangs = dir.path().join("hangs.sh");
-    std::fs::write(
-        &hangs,
-        "#!/bin/sh
-sleep 60
-",
-    )
-    .unwrap();
+    std::fs::write(&hangs, "#!/bin/sh\nexec sleep 60\n").unwrap();
     std::fs::set_permissions(&hangs, std::fs::Permissions::from_mode(0o755)).unwrap();
     let slow_config = dir.path().join("slow.json");
     std::fs::write(
@@ -362,20 +366,7 @@ fn an_oversized_generated_mesh_is_decimated_and_still_fits() {
     drop(file);
     let mask = root.join("tasks/assets/slide_bowl/view/mask.png");
     let task = bowl_task(dir.path(), mask.to_str().unwrap());
-    let text = std::fs::read_to_string(&task).unwrap();
-    let generated_line = text
-        .lines()
-        .find(|l| l.trim_start().starts_with("generated:"))
-        .unwrap()
-        .to_owned();
-    std::fs::write(
-        &task,
-        text.replace(
-            &generated_line,
-            &format!("    generated: {}", dense.display()),
-        ),
-    )
-    .unwrap();
+    replace_generated(&task, &format!("    generated: {}", dense.display()));
     let out = dir.path().join("build");
     let output = zerobot(&[
         "real2sim",
@@ -385,17 +376,7 @@ fn an_oversized_generated_mesh_is_decimated_and_still_fits() {
         out.to_str().unwrap(),
         "--json",
     ]);
-    assert_eq!(
-        output.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let fits = json_lines(&output);
-    let generated = fits
-        .iter()
-        .find(|f| f["source"] == "generated")
-        .expect("fitted");
+    let generated = generated_fit(&output);
     assert_eq!(
         generated["input_mesh"]["decimated_from"].as_u64(),
         Some(mesh.triangles.len() as u64),

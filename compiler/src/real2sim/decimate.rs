@@ -8,6 +8,7 @@
 
 use std::collections::HashMap;
 
+use super::metrics::bbox;
 use crate::inputs::mesh::TriMesh;
 
 /// Meshes with more triangles than this are decimated before fitting.
@@ -32,14 +33,7 @@ pub fn decimate(mesh: &TriMesh, target: usize) -> Option<(TriMesh, Decimation)> 
     if mesh.triangles.len() <= target || target == 0 {
         return None;
     }
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for v in &mesh.vertices {
-        for k in 0..3 {
-            lo[k] = lo[k].min(v[k]);
-            hi[k] = hi[k].max(v[k]);
-        }
-    }
+    let (lo, hi) = bbox(mesh);
     let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
     if !(extent > 0.0 && extent.is_finite()) {
         return None;

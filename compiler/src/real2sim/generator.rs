@@ -245,23 +245,20 @@ pub fn generate(
     let _ = std::fs::remove_file(&partial);
     let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
     let program = setting.program.display().to_string();
-    let mut command = Command::new(&setting.program);
-    command
+    let mut child = Command::new(&setting.program)
         .args(&setting.args)
         .arg(absolute(rgb))
         .arg(absolute(mask))
         .arg(absolute(&partial))
         .stdin(Stdio::null())
         .stdout(Stdio::null())
-        .stderr(Stdio::piped());
-    // Its own process group, so that a timeout stops what a wrapper script started too.
-    #[cfg(unix)]
-    std::os::unix::process::CommandExt::process_group(&mut command, 0);
-    let mut child = command.spawn().map_err(|e| GeneratorError::Spawn {
-        program: program.clone(),
-        origin: found.origin.clone(),
-        reason: e.to_string(),
-    })?;
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| GeneratorError::Spawn {
+            program: program.clone(),
+            origin: found.origin.clone(),
+            reason: e.to_string(),
+        })?;
     // Read stderr on a thread: a chatty program must not block on a full pipe.
     let stderr = child.stderr.take().map(|mut pipe| {
         std::thread::spawn(move || {
@@ -275,11 +272,6 @@ pub fn generate(
         match child.try_wait() {
             Ok(Some(status)) => break status,
             Ok(None) if started.elapsed() > deadline => {
-                #[cfg(unix)]
-                let _ = Command::new("kill")
-                    .args(["-KILL", &format!("-{}", child.id())])
-                    .stderr(Stdio::null())
-                    .status();
                 let _ = child.kill();
                 let _ = child.wait();
                 let _ = std::fs::remove_file(&partial);
