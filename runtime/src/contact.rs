@@ -93,7 +93,7 @@ pub struct ContactSampler {
 impl ContactSampler {
     pub fn new(context: &EnvContext) -> ContactSampler {
         let scene = &context.scene;
-        let surface = &scene.part_surface;
+        let surface = scene.part_surface();
         let normals = surface
             .triangles
             .iter()

@@ -56,7 +56,7 @@ impl EnvContext {
         let scene = Scene::build(config)?;
         let layout = StateLayout::new(&config.train.observation)?;
         let flow = FlowPoints::sample(
-            &scene.part_surface,
+            scene.part_surface(),
             config.train.reward.flow_points as usize,
         );
         Ok(EnvContext {

@@ -101,10 +101,11 @@ pub struct Scene {
     pub background: Vec<BackgroundModel>,
     pub gripper: GripperModel,
     pub articulation: Option<ArticulationModel>,
-    /// The part the task moves: its surface carries the flow points and the contact candidates.
+    /// The part the task moves: its surface ([`Scene::part_surface`]) carries the flow points and
+    /// the contact candidates.
     pub part: Part,
-    /// That part's surface in its own frame (the object's or the link's).
-    pub part_surface: Mesh,
+    /// The tracked link's surface in the link frame when the part is a link; empty otherwise.
+    link_surface: Mesh,
     pub integration: IntegrationParameters,
     pub gravity: Vector,
 }
@@ -209,7 +210,7 @@ impl Scene {
         // An articulated task with a joint goal moves the tracked link (the door), not the body:
         // the flow and the contacts go there. The articulation's parameters (its segmentation
         // into links) are given, as in the paper.
-        let (part, part_surface) = match (&articulation, config.train.success.joint_at_least) {
+        let (part, link_surface) = match (&articulation, config.train.success.joint_at_least) {
             (Some(model), Some(goal)) if model.moved_by_tracked_joint(model.tracked_link) => {
                 let joint = &model.joints[model.tracked_joint];
                 let goal = match joint.limits {
@@ -224,7 +225,7 @@ impl Scene {
                     Mesh::of_shapes(&model.links[model.tracked_link].shapes),
                 )
             }
-            _ => (Part::Object, object_surface.clone()),
+            _ => (Part::Object, Mesh::default()),
         };
         let mut background = Vec::with_capacity(sim.background.len());
         for body in &sim.background {
@@ -258,10 +259,20 @@ impl Scene {
             gripper,
             articulation,
             part,
-            part_surface,
+            link_surface,
             integration,
             gravity: vec3_from_f64(sim.gravity),
         }))
+    }
+}
+
+impl Scene {
+    /// The surface of the scene's [`Part`] in its own frame: the object's, or the tracked link's.
+    pub fn part_surface(&self) -> &Mesh {
+        match self.part {
+            Part::Object => &self.object_surface,
+            Part::Link { .. } => &self.link_surface,
+        }
     }
 }
 
