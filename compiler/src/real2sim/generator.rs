@@ -9,8 +9,8 @@
 //!
 //! The program is run as `PROGRAM ARGS... RGB_PATH MASK_PATH OUTPUT_PATH` (absolute paths; the
 //! output's extension is the format), must exit 0 and leave a mesh at `OUTPUT_PATH`. Its result is
-//! cached in the build directory by the hash of the program (path, size, modification time),
-//! its arguments, the format and the two images, so a recompile does not run it again.
+//! cached in the build directory by the hash of the program (its path, plus the file's size and
+//! modification time when the path names a file; a bare name on `PATH` by name only), its arguments, the format and the two images, so a recompile does not run it again.
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
