@@ -226,6 +226,88 @@ fn train_writes_a_run_resumes_it_and_eval_reads_it() {
 }
 
 #[test]
+fn train_refuses_a_budget_or_env_count_that_is_not_positive_before_writing_anything() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = dir.path().join("run");
+    let run_arg = run.to_str().expect("utf-8 path");
+    for (flag, value, says) in [
+        (
+            "--time-limit",
+            "nan",
+            "finite number of seconds above 0, not nan",
+        ),
+        (
+            "--time-limit",
+            "-3",
+            "finite number of seconds above 0, not -3",
+        ),
+        (
+            "--time-limit",
+            "0",
+            "finite number of seconds above 0, not 0",
+        ),
+        (
+            "--time-limit",
+            "inf",
+            "finite number of seconds above 0, not inf",
+        ),
+        ("--time-limit", "soon", "`soon` is not a number of seconds"),
+        ("--envs", "0", "at least 1, not `0`"),
+    ] {
+        let output = zerobot(&["train", "tasks/slide_bowl.yaml", flag, value, "-o", run_arg]);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{flag} {value}: {stderr}");
+        assert!(stderr.contains(says), "{flag} {value}: {stderr}");
+        assert!(!run.exists(), "{flag} {value} wrote {}", run.display());
+    }
+}
+
+#[test]
+fn a_run_whose_build_directory_was_cleaned_says_how_to_rebuild_it_and_works_after() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let build = dir.path().join("build");
+    let run = dir.path().join("run");
+    let (build_arg, run_arg) = (build.to_str().expect("utf-8"), run.to_str().expect("utf-8"));
+    let trained = zerobot(&[
+        "train",
+        "tasks/slide_bowl.yaml",
+        "--envs",
+        "2",
+        "--max-iterations",
+        "1",
+        "--eval-episodes",
+        "0",
+        "--build-dir",
+        build_arg,
+        "-o",
+        run_arg,
+    ]);
+    assert_success(&trained);
+    std::fs::remove_dir_all(build.join("real2sim")).expect("clean the assets");
+    let eval = ["eval", run_arg, "--envs", "2", "--episodes", "1", "--json"];
+    let refused = zerobot(&eval);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "rebuild them with `zerobot compile tasks/slide_bowl.yaml -o {build_arg}`"
+        )),
+        "{stderr}"
+    );
+    let resumed = zerobot(&["train", "--resume", run_arg, "--max-iterations", "2"]);
+    assert_eq!(resumed.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&resumed.stderr).contains("is missing"));
+    // Nothing of the run was lost: the same compile rebuilds the same assets and it evaluates.
+    assert_success(&zerobot(&[
+        "compile",
+        "tasks/slide_bowl.yaml",
+        "-o",
+        build_arg,
+    ]));
+    assert_success(&zerobot(&eval));
+}
+
+#[test]
 fn the_articulated_microwave_simulates_from_its_plan_without_assets() {
     let dir = tempfile::tempdir().expect("tempdir");
     let output = zerobot(&[

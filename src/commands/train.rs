@@ -33,13 +33,13 @@ pub struct TrainArgs {
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Wall-clock budget in seconds. Default: the task's `training.time_limit_s` (400).
-    #[arg(long)]
+    #[arg(long, value_parser = positive_seconds, allow_hyphen_values = true)]
     pub time_limit: Option<f64>,
     /// Continue the run in RUN_DIR from its last checkpoint.
     #[arg(long, value_name = "RUN_DIR")]
     pub resume: Option<PathBuf>,
     /// Parallel envs instead of the task's `training.envs`.
-    #[arg(long)]
+    #[arg(long, value_parser = at_least_one)]
     pub envs: Option<usize>,
     /// Stop after this many PPO iterations.
     #[arg(long)]
@@ -55,6 +55,30 @@ pub struct TrainArgs {
     pub no_assets: bool,
     #[command(flatten)]
     pub path_flags: PathFlags,
+}
+
+/// `--time-limit`: a finite number of seconds above zero (a NaN budget would be written into
+/// `run.json` as null and break the run directory).
+fn positive_seconds(text: &str) -> Result<f64, String> {
+    let seconds: f64 = text
+        .parse()
+        .map_err(|_| format!("`{text}` is not a number of seconds"))?;
+    if seconds.is_finite() && seconds > 0.0 {
+        Ok(seconds)
+    } else {
+        Err(format!(
+            "the time limit must be a finite number of seconds above 0, not {text}"
+        ))
+    }
+}
+
+fn at_least_one(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!(
+            "must be a whole number of at least 1, not `{text}`"
+        )),
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -189,7 +213,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         }
         (info, prepared.plan, run_dir, false)
     };
-    let config = match EnvConfig::from_plan(&plan, &info.plan_dir, &info.variant) {
+    let config = match run_env_config(&plan, &info) {
         Ok(c) => c,
         Err(e) => return fail(e),
     };
@@ -268,6 +292,34 @@ fn eval_line(r: &EvalResult) -> String {
     )
 }
 
+/// The envs of a run's variant, from the plan it ran and the assets in its build directory; when
+/// those are gone (a cleaned `build/`), says how to build them again.
+fn run_env_config(plan: &Plan, info: &RunInfo) -> Result<EnvConfig, String> {
+    let config =
+        EnvConfig::from_plan(plan, &info.plan_dir, &info.variant).map_err(|e| e.to_string())?;
+    check_assets(&config, info)?;
+    Ok(config)
+}
+
+fn check_assets(config: &EnvConfig, info: &RunInfo) -> Result<(), String> {
+    let Some(assets) = &config.sim.object.assets else {
+        return Ok(());
+    };
+    for file in [&assets.mesh, &assets.hulls] {
+        let path = config.plan_dir.join(file);
+        if !path.is_file() {
+            return Err(format!(
+                "the run's simulation asset {} is missing\n  help: the run's assets were built in \
+                 {dir}; rebuild them with `zerobot compile {task} -o {dir}`",
+                path.display(),
+                dir = info.plan_dir.display(),
+                task = info.task,
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn run_eval(
     run_dir: &Path,
     envs: usize,
@@ -276,8 +328,7 @@ fn run_eval(
     seed: u64,
 ) -> Result<EvalResult, String> {
     let (info, plan) = read_run(run_dir)?;
-    let trained =
-        EnvConfig::from_plan(&plan, &info.plan_dir, &info.variant).map_err(|e| e.to_string())?;
+    let trained = run_env_config(&plan, &info)?;
     let mut config = trained.clone();
     if on_mesh == OnMesh::Reference {
         let reference = plan
@@ -288,6 +339,7 @@ fn run_eval(
                 "the plan has no reference-mesh variant with assets (the task needs `object.mesh.reference` and the oracle_mesh baseline)".to_string()
             })?;
         config.sim.object = reference.sim.object.clone();
+        check_assets(&config, &info)?;
     }
     let mut learner = Learner::new(&config, envs.max(1), None).map_err(|e| e.to_string())?;
     let (model, state) = load_policy(
