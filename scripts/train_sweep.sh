@@ -4,7 +4,7 @@
 # evaluation. The benchmark behind docs/benchmarks.md's "seven tasks × five seeds" table.
 #
 #   scripts/train_sweep.sh [TASK.yaml ...]        (default: every task in tasks/)
-#   SEEDS="0 1 2 3 4" TIME_LIMIT=400 EVAL_EPISODES=2 OUT=runs/sweep scripts/train_sweep.sh
+#   SEEDS="0 1 2 3 4" TIME_LIMIT=400 EVAL_EPISODES=2 OUT=runs/sweep VARIANT=zerobot scripts/train_sweep.sh
 #
 # Run it on an otherwise idle machine: the times are wall-clock. Needs a release build
 # (`cargo build --release`). NO_ASSETS=1 skips the real2sim stage (`train --no-assets`).
@@ -20,7 +20,7 @@ tasks=("$@")
 mkdir -p "$out"
 for task in "${tasks[@]}"; do
   name=$(basename "$task" .yaml)
-  flags=()
+  flags=(--variant "${VARIANT:-zerobot}")
   [ -n "${NO_ASSETS:-}" ] && flags+=(--no-assets)
   for seed in $seeds; do
     run="$out/$name-s$seed"

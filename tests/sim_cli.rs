@@ -226,6 +226,53 @@ fn train_writes_a_run_resumes_it_and_eval_reads_it() {
 }
 
 #[test]
+fn the_trajopt_baseline_trains_an_open_loop_sequence_resumes_and_evaluates() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = dir.path().join("run");
+    let run_arg = run.to_str().expect("utf-8 path");
+    let output = zerobot(&[
+        "train",
+        "tasks/slide_bowl.yaml",
+        "--variant",
+        "trajopt_rew",
+        "--envs",
+        "4",
+        "--max-iterations",
+        "2",
+        "--eval-episodes",
+        "1",
+        "-o",
+        run_arg,
+    ]);
+    assert_success(&output);
+    let state: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(run.join("checkpoint/cem.json")).expect("cem.json"),
+    )
+    .expect("JSON");
+    assert_eq!(state["iteration"], 2);
+    assert_eq!(state["action_size"], 7);
+    let steps = state["steps"].as_u64().expect("steps") as usize;
+    assert_eq!(state["mean"].as_array().expect("mean").len(), steps * 7);
+    assert!(run.join("eval.json").is_file());
+    let resumed = zerobot(&[
+        "train",
+        "--resume",
+        run_arg,
+        "--max-iterations",
+        "3",
+        "--eval-episodes",
+        "0",
+    ]);
+    assert_success(&resumed);
+    let rows = metrics_rows(&run);
+    assert_eq!(rows.len(), 3, "{rows:?}");
+    let eval = zerobot(&["eval", run_arg, "--envs", "2", "--episodes", "1", "--json"]);
+    assert_success(&eval);
+    let result: serde_json::Value = serde_json::from_slice(&eval.stdout).expect("one JSON object");
+    assert_eq!(result["episodes"], 2);
+}
+
+#[test]
 fn train_refuses_a_budget_or_env_count_that_is_not_positive_before_writing_anything() {
     let dir = tempfile::tempdir().expect("tempdir");
     let run = dir.path().join("run");

@@ -53,7 +53,7 @@ pub const CONTACT_MARGIN: f64 = 0.005;
 
 pub const CEM_POPULATION: u32 = 64;
 pub const CEM_ELITES: u32 = 8;
-pub const CEM_ITERATIONS: u32 = 20;
+pub const CEM_ITERATIONS: u32 = 1000;
 pub const CEM_MIN_STD: f64 = 0.05;
 
 /// The default mesh library of the ACDC-NN baseline, relative to the task file.

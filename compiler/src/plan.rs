@@ -376,8 +376,11 @@ pub struct PpoConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CemConfig {
+    /// Sequences drawn per iteration (one env each).
     pub population: u32,
+    /// How many of the best returns the Gaussian is refitted to.
     pub elites: u32,
+    /// The run's iteration budget (it also stops at the time limit or the success threshold).
     pub iterations: u32,
     /// Lower bound on each action dimension's standard deviation (covariance clamping).
     pub min_std: f64,

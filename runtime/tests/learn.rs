@@ -9,6 +9,7 @@ use burn::optim::AdamConfig;
 use zerobot_compiler::plan::{PpoConfig, StageConfig};
 use zerobot_runtime::contact::{ContactKind, ContactSampler, MAX_PUSH_TILT};
 use zerobot_runtime::env::{Env, EnvContext};
+use zerobot_runtime::learn::cem::{CemTrainer, evaluate_sequence};
 use zerobot_runtime::learn::episodes::Learner;
 use zerobot_runtime::learn::eval::evaluate;
 use zerobot_runtime::learn::net::{ActorCritic, host, matrix};
@@ -285,25 +286,111 @@ fn evaluation_is_deterministic_and_uses_argmax_contacts() {
 }
 
 #[test]
-fn cem_and_octree_variants_are_refused_clearly() {
+fn the_octree_variant_is_refused_clearly() {
     let mut config = small_config(&["push"]);
-    config.train.algorithm = zerobot_compiler::plan::Algorithm::Cem;
+    config.train.action_space.contact_selection =
+        zerobot_compiler::plan::ContactSelection::OctreeZoom;
     let dir = tempfile::tempdir().expect("tempdir");
-    let options = TrainOptions {
-        seed: 0,
-        time_limit_s: 1.0,
-        max_iterations: Some(1),
-        envs: Some(2),
-        threads: Some(1),
-        progress: false,
-    };
-    let error = Trainer::new(&config, "trajopt_rew", dir.path(), &options)
+    let error = Trainer::new(&config, "crl_octree", dir.path(), &tiny_options(Some(1)))
         .err()
         .expect("refused");
     assert_eq!(
         error.to_string(),
-        "variant `trajopt_rew` uses the CEM trajectory optimiser (TrajOpt-Rew), which `zerobot train` does not run yet"
+        "variant `crl_octree` uses octree-zoom contact selection (CRL-Octree), which `zerobot train` does not run yet"
     );
+}
+
+fn tiny_options(max_iterations: Option<u64>) -> TrainOptions {
+    TrainOptions {
+        seed: 5,
+        time_limit_s: 1e9,
+        max_iterations,
+        envs: None,
+        threads: Some(1),
+        progress: false,
+    }
+}
+
+/// slide_bowl as the trajopt_rew variant lowers it: Cartesian actions, the contact reward, CEM
+/// (a small population and short episodes).
+fn cem_config() -> EnvConfig {
+    let mut config = small_config(&[]);
+    config.train.algorithm = zerobot_compiler::plan::Algorithm::Cem;
+    config.train.ppo = None;
+    config.train.cem = Some(zerobot_compiler::plan::CemConfig {
+        population: 12,
+        elites: 3,
+        iterations: 1000,
+        min_std: 0.05,
+    });
+    config.train.episode_steps = 6;
+    let space = &mut config.train.action_space;
+    space.kind = zerobot_compiler::plan::ActionKind::Cartesian;
+    space.contact_selection = zerobot_compiler::plan::ContactSelection::None;
+    space.residual_on_goal_flow = false;
+    config.train.reward.contact_reward_scale = 1.0;
+    config
+}
+
+#[test]
+fn cem_improves_its_open_loop_sequence_and_a_resumed_run_repeats_it_exactly() {
+    let config = cem_config();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut trainer = CemTrainer::new(&config, "trajopt_rew", dir.path(), &tiny_options(None))
+        .expect("a CEM trainer");
+    assert_eq!(
+        trainer.learner.num_envs(),
+        12,
+        "one env per population member"
+    );
+    let zero = trainer.state.mean.clone();
+    assert_eq!(
+        zero.len(),
+        6 * 7,
+        "episode_steps rows of the 7-D Cartesian action"
+    );
+    let before = evaluate_sequence(&mut trainer.learner, &zero, 1, 0).expect("eval");
+    trainer.run(&tiny_options(Some(8))).expect("8 iterations");
+    assert_eq!(trainer.state.iteration, 8);
+    let after = evaluate_sequence(&mut trainer.learner, &trainer.state.mean, 1, 0).expect("eval");
+    // The contact reward pulls the gripper towards the bowl: the fitted mean beats doing nothing.
+    assert!(
+        after.mean_return > before.mean_return + 0.05,
+        "return {} → {}",
+        before.mean_return,
+        after.mean_return
+    );
+    assert!(trainer.state.std.iter().all(|&s| s >= 0.05), "clamped");
+    assert!(trainer.state.mean.iter().all(|m| (-1.0..=1.0).contains(m)));
+    // The same evaluation twice gives the same numbers.
+    let again = evaluate_sequence(&mut trainer.learner, &trainer.state.mean, 1, 0).expect("eval");
+    assert_eq!(after, again);
+
+    // A run stopped after 5 iterations and resumed repeats iterations 6–8 of the straight one.
+    let other = tempfile::tempdir().expect("tempdir");
+    let mut first = CemTrainer::new(&config, "trajopt_rew", other.path(), &tiny_options(None))
+        .expect("trainer");
+    first.run(&tiny_options(Some(5))).expect("5 iterations");
+    drop(first);
+    let mut resumed = CemTrainer::resume(&config, "trajopt_rew", other.path(), &tiny_options(None))
+        .expect("resumed");
+    assert_eq!(resumed.state.iteration, 5);
+    resumed.run(&tiny_options(Some(8))).expect("to 8");
+    assert_eq!(resumed.state.mean, trainer.state.mean);
+    assert_eq!(resumed.state.std, trainer.state.std);
+    assert_eq!(resumed.state.env_steps, trainer.state.env_steps);
+    let columns = |dir: &std::path::Path| -> Vec<String> {
+        let text = std::fs::read_to_string(dir.join("metrics.csv")).expect("metrics.csv");
+        // Everything but the wall-clock columns (wall_s, rollout_s, update_s).
+        text.lines()
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                [&f[..1], &f[2..f.len() - 2]].concat().join(",")
+            })
+            .collect()
+    };
+    assert_eq!(columns(dir.path()), columns(other.path()));
+    assert_eq!(columns(dir.path()).len(), 9, "header and 8 rows");
 }
 
 #[test]

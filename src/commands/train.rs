@@ -10,11 +10,15 @@ use std::process::ExitCode;
 
 use serde::{Deserialize, Serialize};
 use zerobot_compiler::Plan;
+use zerobot_compiler::plan::Algorithm;
 use zerobot_compiler::plan::ObjectMesh;
 use zerobot_runtime::EnvConfig;
+use zerobot_runtime::learn::cem::{evaluate_sequence, load_cem_state};
 use zerobot_runtime::learn::episodes::Learner;
 use zerobot_runtime::learn::eval::{EvalResult, evaluate};
-use zerobot_runtime::learn::train::{TrainError, TrainOptions, Trainer, load_policy, write_atomic};
+use zerobot_runtime::learn::train::{
+    AnyTrainer, TrainError, TrainOptions, load_policy, write_atomic,
+};
 
 use crate::cli::PathFlags;
 use crate::commands::prepare_with;
@@ -225,11 +229,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         threads: None,
         progress: true,
     };
-    let made = if resume {
-        Trainer::resume(&config, &info.variant, &run_dir, &options)
-    } else {
-        Trainer::new(&config, &info.variant, &run_dir, &options)
-    };
+    let made = AnyTrainer::start(&config, &info.variant, &run_dir, &options, resume);
     let mut trainer = match made {
         Ok(t) => t,
         Err(e) => return fail(e),
@@ -239,7 +239,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         plan.task.name,
         info.variant,
         info.seed,
-        trainer.learner.num_envs(),
+        trainer.num_envs(),
         info.time_limit_s,
         run_dir.display()
     );
@@ -253,7 +253,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         if outcome.reached_threshold {
             "reached the success threshold"
         } else {
-            "stopped at the time limit or --max-iterations"
+            "stopped at the time limit or the iteration limit"
         },
         outcome.iterations,
         outcome.env_steps,
@@ -264,7 +264,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
     if args.eval_episodes > 0 {
         let result = match run_eval(
             &run_dir,
-            trainer.learner.num_envs(),
+            trainer.num_envs(),
             args.eval_episodes,
             OnMesh::Trained,
             0,
@@ -342,6 +342,12 @@ fn run_eval(
         check_assets(&config, &info)?;
     }
     let mut learner = Learner::new(&config, envs.max(1), None).map_err(|e| e.to_string())?;
+    if trained.train.algorithm == Algorithm::Cem {
+        // TrajOpt-Rew: what the run learned is an open-loop sequence.
+        let state = load_cem_state(run_dir).map_err(|e| e.to_string())?;
+        return evaluate_sequence(&mut learner, &state.mean, episodes.max(1), seed)
+            .map_err(|e| e.to_string());
+    }
     let (model, state) = load_policy(
         run_dir,
         &trained,

@@ -97,7 +97,7 @@ impl Learner {
     /// the step limits, plus the down-scaled goal-flow vector when the actions are residuals.
     /// A push's base is the flow's horizontal part: a pushed object moves along its support, and
     /// the flow's vertical part (a lift goal) would only take the closed gripper off the object.
-    fn action(&self, env: usize, raw: &[f32], contact: Option<ContactKind>) -> Action {
+    pub(crate) fn action(&self, env: usize, raw: &[f32], contact: Option<ContactKind>) -> Action {
         let c = |i: usize| raw[i].clamp(-1.0, 1.0);
         let mut translation = Vector::new(c(0), c(1), c(2)) * self.max_translation;
         let mut rotation = Vector::new(c(3), c(4), c(5)) * self.max_rotation;

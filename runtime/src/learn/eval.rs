@@ -55,23 +55,33 @@ pub fn evaluate(
     let mut rng = SplitMix64::new(seed);
     let (mut successes, mut total, mut returns) = (0usize, 0usize, 0.0f64);
     for round in 0..episodes {
-        let seeds: Vec<u64> = (0..n)
-            .map(|i| EVAL_SEED_BASE + seed.wrapping_mul(1 << 32) + (round * n + i) as u64)
-            .collect();
-        let rollout = run_episodes(learner, &seeds, &acting, &mut rng)?;
+        let rollout = run_episodes(learner, &eval_seeds(seed, round, n), &acting, &mut rng)?;
         successes += rollout.successes();
         total += rollout.trajectories.len();
         returns += rollout.mean_return() * rollout.trajectories.len() as f64;
     }
+    Ok(result_of(successes, total, returns))
+}
+
+/// The seeds of evaluation round `round` over `n` envs: disjoint from training's, and from
+/// another evaluation `seed`'s.
+pub fn eval_seeds(seed: u64, round: usize, n: usize) -> Vec<u64> {
+    (0..n)
+        .map(|i| EVAL_SEED_BASE + seed.wrapping_mul(1 << 32) + (round * n + i) as u64)
+        .collect()
+}
+
+/// The result of `successes` of `total` episodes whose returns sum to `returns`.
+pub fn result_of(successes: usize, total: usize, returns: f64) -> EvalResult {
     let (low, high) = wilson_interval(successes, total);
-    Ok(EvalResult {
+    EvalResult {
         success_rate: successes as f64 / total.max(1) as f64,
         ci95_low: low,
         ci95_high: high,
         episodes: total,
         successes,
         mean_return: returns / total.max(1) as f64,
-    })
+    }
 }
 
 #[cfg(test)]

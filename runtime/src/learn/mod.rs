@@ -7,7 +7,9 @@
 //! - [`episodes`]: episodes with contact selection, teleport and residual actions.
 //! - [`train`]: the training loop, metrics, checkpoints and resume.
 //! - [`eval`]: evaluation with the paper's protocol.
+//! - [`cem`]: the TrajOpt-Rew baseline, CEM over an open-loop action sequence.
 
+pub mod cem;
 pub mod episodes;
 pub mod eval;
 pub mod net;

@@ -50,7 +50,10 @@ pub enum TrainError {
     Unsupported { variant: String, what: String },
 }
 
-fn io<'a>(action: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> TrainError + 'a {
+pub(crate) fn io<'a>(
+    action: &'static str,
+    path: &'a Path,
+) -> impl FnOnce(std::io::Error) -> TrainError + 'a {
     move |e| TrainError::Io {
         action,
         path: path.to_path_buf(),
@@ -229,7 +232,8 @@ fn check_supported(config: &EnvConfig, variant: &str) -> Result<(), TrainError> 
     if config.train.algorithm == Algorithm::Cem {
         return Err(TrainError::Unsupported {
             variant: variant.into(),
-            what: "the CEM trajectory optimiser (TrajOpt-Rew)".into(),
+            what: "the CEM trajectory optimiser (TrajOpt-Rew) in the PPO trainer (`AnyTrainer` runs it)"
+                .into(),
         });
     }
     if config.train.action_space.contact_selection
@@ -552,6 +556,53 @@ impl Trainer {
     }
 }
 
+/// The trainer a plan variant's algorithm needs: PPO, or CEM for TrajOpt-Rew.
+pub enum AnyTrainer {
+    Ppo(Box<Trainer>),
+    Cem(Box<crate::learn::cem::CemTrainer>),
+}
+
+impl AnyTrainer {
+    /// A fresh run (`resume` false) or one continued from the checkpoint in `run_dir`.
+    pub fn start(
+        config: &EnvConfig,
+        variant: &str,
+        run_dir: &Path,
+        options: &TrainOptions,
+        resume: bool,
+    ) -> Result<AnyTrainer, TrainError> {
+        use crate::learn::cem::CemTrainer;
+        Ok(match (config.train.algorithm, resume) {
+            (Algorithm::Cem, false) => AnyTrainer::Cem(Box::new(CemTrainer::new(
+                config, variant, run_dir, options,
+            )?)),
+            (Algorithm::Cem, true) => AnyTrainer::Cem(Box::new(CemTrainer::resume(
+                config, variant, run_dir, options,
+            )?)),
+            (Algorithm::Ppo, false) => {
+                AnyTrainer::Ppo(Box::new(Trainer::new(config, variant, run_dir, options)?))
+            }
+            (Algorithm::Ppo, true) => AnyTrainer::Ppo(Box::new(Trainer::resume(
+                config, variant, run_dir, options,
+            )?)),
+        })
+    }
+
+    pub fn num_envs(&self) -> usize {
+        match self {
+            AnyTrainer::Ppo(t) => t.learner.num_envs(),
+            AnyTrainer::Cem(t) => t.learner.num_envs(),
+        }
+    }
+
+    pub fn run(&mut self, options: &TrainOptions) -> Result<TrainOutcome, TrainError> {
+        match self {
+            AnyTrainer::Ppo(t) => t.run(options),
+            AnyTrainer::Cem(t) => t.run(options),
+        }
+    }
+}
+
 fn progress_line(m: &IterationMetrics, greedy: Option<f64>, limit: f64, threshold: f64) {
     let greedy = greedy.map_or("  –  ".to_string(), |g| format!("{:>5.1}%", g * 100.0));
     let width = 24usize;
@@ -573,7 +624,7 @@ fn progress_line(m: &IterationMetrics, greedy: Option<f64>, limit: f64, threshol
 
 /// Opens `metrics.csv` for appending after keeping its header and the rows of iterations up to
 /// `iteration` (what a resumed run has not redone).
-fn open_metrics(path: &Path, iteration: u64) -> Result<fs::File, TrainError> {
+pub(crate) fn open_metrics(path: &Path, iteration: u64) -> Result<fs::File, TrainError> {
     let mut kept = vec![METRICS_COLUMNS.to_string()];
     if iteration > 0
         && let Ok(text) = fs::read_to_string(path)
