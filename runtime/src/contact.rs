@@ -188,16 +188,7 @@ impl ContactSampler {
             if !in_workspace(context, world_from_tcp.translation) {
                 continue;
             }
-            let gripper = &context.scene.gripper;
-            let q = if kind.open() {
-                gripper.open_value()
-            } else {
-                gripper.closed_value()
-            };
-            if env
-                .first_obstacle_near(context, &world_from_palm, q)
-                .is_some()
-            {
+            if gripper_collides(env, context, &world_from_palm, kind) {
                 continue;
             }
             sampled.candidates.push(Candidate {
@@ -308,6 +299,85 @@ impl ContactSampler {
     }
 }
 
+/// Levels of the CRL-Octree baseline's zoom: the chosen cell after the last level has the
+/// workspace's size / 2⁵ (a 1 m workspace gives 3 cm cells).
+pub const OCTREE_LEVELS: usize = 5;
+
+/// An axis-aligned cell of the CRL-Octree zoom, world frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cell {
+    pub min: Vector,
+    pub max: Vector,
+}
+
+impl Cell {
+    /// The scene's workspace: the octree's root.
+    pub fn workspace(context: &EnvContext) -> Cell {
+        let w = &context.scene.config.sim.workspace;
+        let v = |a: [f64; 3]| Vector::new(a[0] as f32, a[1] as f32, a[2] as f32);
+        Cell {
+            min: v(w.min),
+            max: v(w.max),
+        }
+    }
+
+    pub fn centre(&self) -> Vector {
+        (self.min + self.max) * 0.5
+    }
+
+    /// The eight octants, in x-fastest order.
+    pub fn children(&self) -> [Cell; 8] {
+        let c = self.centre();
+        std::array::from_fn(|k| {
+            let pick = |bit: usize, lo: f32, mid: f32, hi: f32| {
+                if k & bit == 0 { (lo, mid) } else { (mid, hi) }
+            };
+            let (x0, x1) = pick(1, self.min.x, c.x, self.max.x);
+            let (y0, y1) = pick(2, self.min.y, c.y, self.max.y);
+            let (z0, z1) = pick(4, self.min.z, c.z, self.max.z);
+            Cell {
+                min: Vector::new(x0, y0, z0),
+                max: Vector::new(x1, y1, z1),
+            }
+        })
+    }
+}
+
+/// The CRL-Octree baseline's candidate for a cell: the tool centre point at the cell's centre,
+/// approaching straight down (the scene gives no surface to orient by), `angle` the roll (push)
+/// or the closing axis's heading (grasp); `None` when the gripper there would collide or leave
+/// the workspace.
+pub fn octree_candidate(
+    env: &Env,
+    context: &EnvContext,
+    cell: &Cell,
+    kind: ContactKind,
+    angle: f32,
+) -> Option<Candidate> {
+    let gripper = &context.scene.gripper;
+    let down = -Vector::Z;
+    let rotation = match kind {
+        ContactKind::Push => (Rotation::from_axis_angle(down, angle)
+            * Rotation::from_rotation_arc(Vector::Z, down))
+        .normalize(),
+        ContactKind::Grasp => frame_from_axes(down, Vector::new(angle.cos(), angle.sin(), 0.0)),
+    };
+    let world_from_tcp = Pose::from_parts(cell.centre(), rotation);
+    if !in_workspace(context, world_from_tcp.translation) {
+        return None;
+    }
+    let world_from_palm = world_from_tcp * gripper.palm_from_tcp.inverse();
+    if gripper_collides(env, context, &world_from_palm, kind) {
+        return None;
+    }
+    Some(Candidate {
+        kind,
+        world_from_palm,
+        point: cell.centre(),
+        normal: -down,
+    })
+}
+
 /// The rotation whose +z is `approach` and whose +y is `closing` (taken normal to `approach`).
 pub fn frame_from_axes(approach: Vector, closing: Vector) -> Rotation {
     let align = Rotation::from_rotation_arc(Vector::Z, approach);
@@ -317,6 +387,24 @@ pub fn frame_from_axes(approach: Vector, closing: Vector) -> Rotation {
         .unwrap_or(y);
     let angle = y.cross(closing).dot(approach).atan2(y.dot(closing));
     (Rotation::from_axis_angle(approach, angle) * align).normalize()
+}
+
+/// Whether the gripper at `world_from_palm`, open or closed as `kind` arrives, comes within the
+/// teleport margin of an object or background collider: the test a teleport makes.
+fn gripper_collides(
+    env: &Env,
+    context: &EnvContext,
+    world_from_palm: &Pose,
+    kind: ContactKind,
+) -> bool {
+    let gripper = &context.scene.gripper;
+    let q = if kind.open() {
+        gripper.open_value()
+    } else {
+        gripper.closed_value()
+    };
+    env.first_obstacle_near(context, world_from_palm, q)
+        .is_some()
 }
 
 fn in_workspace(context: &EnvContext, p: Vector) -> bool {
@@ -338,6 +426,20 @@ pub fn stage_kinds(contacts: &[String]) -> Vec<ContactKind> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn octants_are_ordered_x_fastest() {
+        let root = super::Cell {
+            min: super::Vector::ZERO,
+            max: super::Vector::new(2.0, 4.0, 8.0),
+        };
+        let c = root.children();
+        assert_eq!(c[0].max, super::Vector::new(1.0, 2.0, 4.0));
+        assert_eq!(c[1].min, super::Vector::new(1.0, 0.0, 0.0));
+        assert_eq!(c[2].min, super::Vector::new(0.0, 2.0, 0.0));
+        assert_eq!(c[7].min, super::Vector::new(1.0, 2.0, 4.0));
+        assert_eq!(c[7].max, root.max);
+    }
+
     use super::*;
 
     #[test]

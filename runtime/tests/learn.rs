@@ -7,7 +7,9 @@ mod common;
 use burn::module::Module;
 use burn::optim::AdamConfig;
 use zerobot_compiler::plan::{PpoConfig, StageConfig};
-use zerobot_runtime::contact::{ContactKind, ContactSampler, MAX_PUSH_TILT};
+use zerobot_runtime::contact::{
+    Cell, ContactKind, ContactSampler, MAX_PUSH_TILT, OCTREE_LEVELS, octree_candidate,
+};
 use zerobot_runtime::env::{Env, EnvContext};
 use zerobot_runtime::learn::cem::{CemTrainer, evaluate_sequence};
 use zerobot_runtime::learn::episodes::Learner;
@@ -286,18 +288,92 @@ fn evaluation_is_deterministic_and_uses_argmax_contacts() {
 }
 
 #[test]
-fn the_octree_variant_is_refused_clearly() {
+fn octree_cells_tile_their_parent_and_their_candidates_are_collision_free() {
+    let config = common::slide_bowl();
+    let context = EnvContext::new(&config).expect("scene");
+    let env = Env::new(&context, 5);
+    let gripper = &context.scene.gripper;
+    let root = Cell::workspace(&context);
+    let children = root.children();
+    let volume = |c: &Cell| {
+        let d = c.max - c.min;
+        d.x * d.y * d.z
+    };
+    let sum: f32 = children.iter().map(volume).sum();
+    assert!((sum - volume(&root)).abs() < 1e-4 * volume(&root));
+    for c in &children {
+        assert!(c.min.cmpge(root.min).all() && c.max.cmple(root.max).all());
+        assert!(
+            ((c.max - c.min) * 2.0 - (root.max - root.min))
+                .abs()
+                .max_element()
+                < 1e-5
+        );
+    }
+    // Zoom down the octree towards the bowl: every level's candidate at the centre of a free
+    // cell is valid and sits at that centre; a cell inside the table gives none.
+    let bowl = env.world.part_pose(&context.scene).translation;
+    let target = bowl + Vector::new(0.0, 0.0, 0.25);
+    let mut cell = root;
+    let mut valid = 0;
+    for level in 0..OCTREE_LEVELS {
+        cell = *cell
+            .children()
+            .iter()
+            .find(|c| c.min.cmple(target).all() && target.cmplt(c.max).all())
+            .expect("an octant holds the target");
+        for kind in [ContactKind::Push, ContactKind::Grasp] {
+            let Some(c) = octree_candidate(&env, &context, &cell, kind, 0.3) else {
+                continue;
+            };
+            valid += 1;
+            let tcp = c.world_from_palm * gripper.palm_from_tcp;
+            assert!(
+                (tcp.translation - cell.centre()).length() < 1e-5,
+                "level {level}"
+            );
+            assert!((c.world_from_palm.rotation * Vector::Z).dot(-Vector::Z) > 0.999);
+            let q = if kind.open() {
+                gripper.open_value()
+            } else {
+                gripper.closed_value()
+            };
+            assert_eq!(
+                env.first_obstacle_near(&context, &c.world_from_palm, q),
+                None
+            );
+        }
+    }
+    assert_eq!(
+        valid,
+        2 * OCTREE_LEVELS,
+        "25 cm above the bowl is free at every level"
+    );
+    let in_table = Cell {
+        min: Vector::new(0.2, -0.05, -0.04),
+        max: Vector::new(0.3, 0.05, 0.0),
+    };
+    assert_eq!(
+        octree_candidate(&env, &context, &in_table, ContactKind::Push, 0.0),
+        None
+    );
+}
+
+#[test]
+fn the_octree_variant_trains_with_zoomed_contacts() {
     let mut config = small_config(&["push"]);
     config.train.action_space.contact_selection =
         zerobot_compiler::plan::ContactSelection::OctreeZoom;
     let dir = tempfile::tempdir().expect("tempdir");
-    let error = Trainer::new(&config, "crl_octree", dir.path(), &tiny_options(Some(1)))
-        .err()
-        .expect("refused");
-    assert_eq!(
-        error.to_string(),
-        "variant `crl_octree` uses octree-zoom contact selection (CRL-Octree), which `zerobot train` does not run yet"
-    );
+    let mut options = tiny_options(Some(1));
+    options.envs = Some(4);
+    let mut trainer = Trainer::new(&config, "crl_octree", dir.path(), &options).expect("trainer");
+    let m = trainer.iterate().expect("an iteration");
+    // One decision per env (4 steps, one 4-step segment), eight octants per level.
+    assert_eq!(m.candidates_sampled % 8, 0);
+    assert!(m.candidates_sampled <= 4 * 8 * OCTREE_LEVELS);
+    assert!(m.candidates_sampled >= 4 * 8, "{m:?}");
+    assert!(m.candidates_valid > 0 && m.candidates_valid <= m.candidates_sampled);
 }
 
 fn tiny_options(max_iterations: Option<u64>) -> TrainOptions {

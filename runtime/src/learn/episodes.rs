@@ -12,7 +12,9 @@
 
 use rapier3d::math::Vector;
 
-use crate::contact::{ContactKind, ContactSampler, stage_kinds};
+use crate::contact::{
+    Candidate, Cell, ContactKind, ContactSampler, OCTREE_LEVELS, octree_candidate, stage_kinds,
+};
 use crate::env::Action;
 use crate::error::{BuildError, EnvError};
 use crate::learn::net::{ActorCritic, host, matrix};
@@ -22,7 +24,7 @@ use crate::learn::select::{argmax, sample_index, selection_probabilities};
 use crate::math::SplitMix64;
 use crate::vec_env::VecEnv;
 use crate::world::EnvConfig;
-use zerobot_compiler::plan::ActionKind;
+use zerobot_compiler::plan::{ActionKind, ContactSelection};
 
 /// A vector env with the variant's action space around it.
 pub struct Learner {
@@ -31,6 +33,8 @@ pub struct Learner {
     /// `(allowed contact types, policy steps)` per stage.
     pub stages: Vec<(Vec<ContactKind>, u32)>,
     pub contact_mode: bool,
+    /// Contacts by the CRL-Octree zoom over the workspace instead of sampled on the surface.
+    pub octree: bool,
     pub residual: bool,
     pub flow_scale: f32,
     pub max_translation: f32,
@@ -79,6 +83,7 @@ impl Learner {
             sampler,
             stages,
             contact_mode,
+            octree: space.contact_selection == ContactSelection::OctreeZoom,
             residual: space.residual_on_goal_flow,
             flow_scale: space.flow_action_scale as f32,
             max_translation: space.max_step_translation as f32,
@@ -325,6 +330,9 @@ fn choose_contacts(
     if !needs.iter().any(|&b| b) {
         return Ok(());
     }
+    if learner.octree {
+        return choose_octree_contacts(learner, needs, stage, acting, rng, rollout, contacts);
+    }
     let decision_seed = rng.next_u64();
     let sampler = &learner.sampler;
     let stages = &learner.stages;
@@ -351,20 +359,11 @@ fn choose_contacts(
     let total: usize = per_env.iter().map(|(c, _, _)| c.len()).sum();
     rollout.candidates_drawn += per_env.iter().map(|(_, _, d)| d).sum::<usize>();
     rollout.candidates_valid += total;
-    let values = if total > 0 {
-        let rows: Vec<f32> = per_env
-            .iter()
-            .flat_map(|(_, s, _)| s.iter().flatten().copied())
-            .collect();
-        let device = acting.model.log_std.val().device();
-        host(
-            acting
-                .model
-                .values(matrix(rows, total, learner.observation_size, &device)),
-        )
-    } else {
-        Vec::new()
-    };
+    let rows: Vec<f32> = per_env
+        .iter()
+        .flat_map(|(_, s, _)| s.iter().flatten().copied())
+        .collect();
+    let values = batch_values(learner, acting, rows, total);
     let mut offset = 0;
     for (i, (candidates, _, _)) in per_env.iter().enumerate() {
         if !needs[i] {
@@ -372,31 +371,139 @@ fn choose_contacts(
         }
         let scores = &values[offset..offset + candidates.len()];
         offset += candidates.len();
-        let pick = if acting.deterministic {
-            argmax(scores)
-        } else if candidates.is_empty() {
-            None
-        } else {
-            let p = selection_probabilities(scores, acting.uniform_k, acting.temperature);
-            Some(sample_index(&p, rng))
-        };
-        let Some(pick) = pick else {
+        let chosen = pick(acting, scores, rng).map(|k| &candidates[k]);
+        teleport(learner, i, chosen, rollout, contacts)?;
+    }
+    Ok(())
+}
+
+/// V of `total` normalised imagined states (`rows`, row-major), in one batch.
+fn batch_values(learner: &Learner, acting: &Acting, rows: Vec<f32>, total: usize) -> Vec<f32> {
+    if total == 0 {
+        return Vec::new();
+    }
+    let device = acting.model.log_std.val().device();
+    host(
+        acting
+            .model
+            .values(matrix(rows, total, learner.observation_size, &device)),
+    )
+}
+
+/// The candidate index to take given its `scores`: argmax at test time, else a draw from the
+/// softmax/uniform mixture; `None` when there is none.
+fn pick(acting: &Acting, scores: &[f32], rng: &mut SplitMix64) -> Option<usize> {
+    if acting.deterministic {
+        argmax(scores)
+    } else if scores.is_empty() {
+        None
+    } else {
+        let p = selection_probabilities(scores, acting.uniform_k, acting.temperature);
+        Some(sample_index(&p, rng))
+    }
+}
+
+/// Teleports env `i`'s gripper into `chosen`; with none (or a teleport that would collide) the
+/// gripper stays and the decision counts as having no valid contact.
+fn teleport(
+    learner: &mut Learner,
+    i: usize,
+    chosen: Option<&Candidate>,
+    rollout: &mut Rollout,
+    contacts: &mut [Option<ContactKind>],
+) -> Result<(), EnvError> {
+    let Some(c) = chosen else {
+        rollout.no_valid_contact += 1;
+        contacts[i] = None;
+        return Ok(());
+    };
+    match learner
+        .vec_env
+        .teleport_gripper(i, c.world_from_palm, c.kind.open())
+    {
+        Ok(()) => contacts[i] = Some(c.kind),
+        Err(EnvError::TeleportCollides { .. }) => {
             rollout.no_valid_contact += 1;
             contacts[i] = None;
-            continue;
-        };
-        let c = &candidates[pick];
-        match learner
-            .vec_env
-            .teleport_gripper(i, c.world_from_palm, c.kind.open())
-        {
-            Ok(()) => contacts[i] = Some(c.kind),
-            Err(EnvError::TeleportCollides { .. }) => {
-                rollout.no_valid_contact += 1;
-                contacts[i] = None;
-            }
-            Err(other) => return Err(other),
         }
+        Err(other) => return Err(other),
+    }
+    Ok(())
+}
+
+/// CRL-Octree: for each env that needs a contact, [`OCTREE_LEVELS`] rounds of scoring a
+/// candidate at the centre of each of the current cell's eight octants with V(s′) (the root is
+/// the workspace) and zooming into the chosen octant, by the same rule as ZeroBot's candidates
+/// (argmax at test time, the softmax/uniform mixture in training). The gripper teleports to the
+/// last chosen candidate; a level with no valid octant ends the zoom at the level above.
+fn choose_octree_contacts(
+    learner: &mut Learner,
+    needs: &[bool],
+    stage: &[usize],
+    acting: &Acting,
+    rng: &mut SplitMix64,
+    rollout: &mut Rollout,
+    contacts: &mut [Option<ContactKind>],
+) -> Result<(), EnvError> {
+    let decision_seed = rng.next_u64();
+    let root = Cell::workspace(learner.vec_env.context());
+    let mut cells: Vec<Option<Cell>> = needs.iter().map(|&b| b.then_some(root)).collect();
+    let mut chosen: Vec<Option<Candidate>> = vec![None; needs.len()];
+    for level in 0..OCTREE_LEVELS as u64 {
+        if cells.iter().all(Option::is_none) {
+            break;
+        }
+        let (sampler, stages, cells_now) = (&learner.sampler, &learner.stages, &cells);
+        let level_seed = decision_seed.wrapping_add(level.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let per_env = learner.vec_env.map_envs(|i, env, context| {
+            let kinds = stages.get(stage[i]).map(|s| s.0.as_slice()).unwrap_or(&[]);
+            let Some(cell) = cells_now[i].filter(|_| !kinds.is_empty()) else {
+                return (Vec::new(), Vec::new());
+            };
+            let mut stream = SplitMix64::for_stream(level_seed, i as u64);
+            let base = env.state_values(context);
+            let mut found = Vec::new();
+            let mut states = Vec::new();
+            for child in cell.children() {
+                let kind = kinds[(stream.next_u64() % kinds.len() as u64) as usize];
+                let angle = stream.uniform(-std::f64::consts::PI, std::f64::consts::PI) as f32;
+                if let Some(c) = octree_candidate(env, context, &child, kind, angle) {
+                    states.push(
+                        acting
+                            .observations
+                            .normalize(&sampler.imagined_state(&base, context, &c)),
+                    );
+                    found.push((child, c));
+                }
+            }
+            (found, states)
+        });
+        rollout.candidates_drawn += 8 * cells.iter().filter(|c| c.is_some()).count();
+        let total: usize = per_env.iter().map(|(f, _)| f.len()).sum();
+        rollout.candidates_valid += total;
+        let rows: Vec<f32> = per_env
+            .iter()
+            .flat_map(|(_, s)| s.iter().flatten().copied())
+            .collect();
+        let values = batch_values(learner, acting, rows, total);
+        let mut offset = 0;
+        for (i, (found, _)) in per_env.iter().enumerate() {
+            let scores = &values[offset..offset + found.len()];
+            offset += found.len();
+            if cells[i].is_none() {
+                continue;
+            }
+            match pick(acting, scores, rng) {
+                Some(k) => {
+                    cells[i] = Some(found[k].0);
+                    chosen[i] = Some(found[k].1);
+                }
+                None => cells[i] = None,
+            }
+        }
+    }
+    for i in (0..needs.len()).filter(|&i| needs[i]) {
+        teleport(learner, i, chosen[i].as_ref(), rollout, contacts)?;
     }
     Ok(())
 }

@@ -236,14 +236,6 @@ fn check_supported(config: &EnvConfig, variant: &str) -> Result<(), TrainError> 
                 .into(),
         });
     }
-    if config.train.action_space.contact_selection
-        == zerobot_compiler::plan::ContactSelection::OctreeZoom
-    {
-        return Err(TrainError::Unsupported {
-            variant: variant.into(),
-            what: "octree-zoom contact selection (CRL-Octree)".into(),
-        });
-    }
     Ok(())
 }
 
