@@ -156,10 +156,12 @@ impl Env {
         } else {
             nominal
         };
+        // The default home is fixed in the world, above the observed pose: above the randomised
+        // one it would tell a Cartesian policy (or an open-loop sequence) where the object is.
         let world_from_palm = sim.gripper.home.as_ref().map_or_else(
             || {
                 Pose::from_parts(
-                    world_from_object.translation + Vector::Z * HOME_HEIGHT,
+                    nominal.translation + Vector::Z * HOME_HEIGHT,
                     // Approach axis (+z of the palm) pointing down.
                     Rotation::from_rotation_x(std::f32::consts::PI),
                 )

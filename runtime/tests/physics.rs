@@ -319,3 +319,47 @@ fn object_collides_with_the_plans_convex_decomposition() {
     let drift = (vec_env.object_pose(0).expect("pose").translation - start).length();
     assert!(drift < 1e-3, "drift {drift} m");
 }
+
+#[test]
+fn a_randomised_start_stays_in_its_square_follows_the_seed_and_leaves_the_home_pose_fixed() {
+    let mut config = common::slide_bowl();
+    config.sim.reset.position_xy = [0.2, 0.1];
+    config.sim.reset.yaw = [-std::f64::consts::PI, std::f64::consts::PI];
+    let context = EnvContext::new(&config).expect("scene");
+    let nominal = context.scene.world_from_object.translation;
+    let palm = |env: &Env| {
+        *env.world
+            .physics
+            .bodies
+            .get(env.world.gripper.palm)
+            .expect("palm")
+            .position()
+    };
+    let home = palm(&Env::new(&context, 0));
+    let mut xs = Vec::new();
+    for seed in 0..16 {
+        let env = Env::new(&context, seed);
+        let p = env.world.object_pose(&context.scene).translation - nominal;
+        // Within the square (half-extents 0.1 × 0.05 m), with a few mm for the settling drop.
+        assert!(
+            p.x.abs() <= 0.1 + 0.005 && p.y.abs() <= 0.05 + 0.005,
+            "seed {seed}: {p:?}"
+        );
+        xs.push(p.x);
+        assert_eq!(
+            env.world.object_pose(&context.scene),
+            Env::new(&context, seed).world.object_pose(&context.scene)
+        );
+        assert_eq!(
+            palm(&env).translation,
+            home.translation,
+            "seed {seed}: the home moved"
+        );
+    }
+    let spread =
+        xs.iter().cloned().fold(f32::MIN, f32::max) - xs.iter().cloned().fold(f32::MAX, f32::min);
+    assert!(
+        spread > 0.1,
+        "16 starts spread over only {spread} m of the 0.2 m square"
+    );
+}
