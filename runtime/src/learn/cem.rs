@@ -33,7 +33,7 @@ use crate::learn::episodes::Learner;
 use crate::learn::eval::{EVAL_SEED_BASE, EvalResult, eval_seeds, result_of};
 use crate::learn::train::{
     EVAL_EVERY, EVAL_WINDOW, SUCCESS_WINDOW, TrainError, TrainOptions, TrainOutcome,
-    checkpoint_dir, io, open_metrics, write_atomic,
+    checkpoint_dir, io, open_metrics, push_outcomes, success_share, write_atomic,
 };
 use crate::math::SplitMix64;
 use crate::world::EnvConfig;
@@ -66,13 +66,11 @@ pub struct CemState {
 
 impl CemState {
     pub fn greedy_success_rate(&self) -> Option<f64> {
-        (!self.greedy.is_empty())
-            .then(|| self.greedy.iter().filter(|&&s| s).count() as f64 / self.greedy.len() as f64)
+        success_share(&self.greedy)
     }
 
     fn window_success_rate(&self) -> f64 {
-        let n = self.recent.len().max(1);
-        self.recent.iter().filter(|&&s| s).count() as f64 / n as f64
+        success_share(&self.recent).unwrap_or(0.0)
     }
 }
 
@@ -266,12 +264,8 @@ impl CemTrainer {
         s.iteration += 1;
         s.episodes += n as u64;
         s.env_steps += outcomes.iter().map(|o| o.steps as u64).sum::<u64>();
-        for o in &outcomes {
-            s.recent.push_back(o.success);
-        }
-        while s.recent.len() > SUCCESS_WINDOW {
-            s.recent.pop_front();
-        }
+        let won: Vec<bool> = outcomes.iter().map(|o| o.success).collect();
+        push_outcomes(&mut s.recent, &won, SUCCESS_WINDOW);
         s.wall_s += started.elapsed().as_secs_f64();
         let successes = outcomes.iter().filter(|o| o.success).count();
         let mean_return = returns.iter().sum::<f64>() / n.max(1) as f64;
@@ -311,12 +305,8 @@ impl CemTrainer {
         let rows = vec![self.state.mean.as_slice(); n];
         let outcomes = run_sequences(&mut self.learner, &seeds, &rows)?;
         let s = &mut self.state;
-        for o in &outcomes {
-            s.greedy.push_back(o.success);
-        }
-        while s.greedy.len() > EVAL_WINDOW.max(n) {
-            s.greedy.pop_front();
-        }
+        let won: Vec<bool> = outcomes.iter().map(|o| o.success).collect();
+        push_outcomes(&mut s.greedy, &won, EVAL_WINDOW);
         s.wall_s += started.elapsed().as_secs_f64();
         Ok(s.greedy_success_rate().unwrap_or(0.0))
     }

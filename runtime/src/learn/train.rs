@@ -7,6 +7,7 @@
 //! exactly what a checkpoint holds, which is why a resumed run repeats the next update bit for
 //! bit (on the same machine and thread count) without serialising any physics.
 
+use std::collections::VecDeque;
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -111,11 +112,11 @@ pub struct TrainState {
     /// Outcomes of the most recent episodes (success = true), oldest first, at most
     /// [`SUCCESS_WINDOW`]: the success rate the stopping rule reads.
     #[serde(default)]
-    pub recent: std::collections::VecDeque<bool>,
+    pub recent: VecDeque<bool>,
     /// Outcomes of the last greedy evaluations (argmax contacts, mean actions), at most
     /// [`EVAL_WINDOW`] episodes: the success rate the stopping rule reads.
     #[serde(default)]
-    pub greedy: std::collections::VecDeque<bool>,
+    pub greedy: VecDeque<bool>,
 }
 
 /// A greedy evaluation (one episode per env, evaluation seeds) runs every this many iterations.
@@ -131,13 +132,25 @@ impl TrainState {
     /// The greedy success rate over the last [`EVAL_WINDOW`] evaluation episodes; `None` before
     /// the first evaluation.
     pub fn greedy_success_rate(&self) -> Option<f64> {
-        (!self.greedy.is_empty())
-            .then(|| self.greedy.iter().filter(|&&s| s).count() as f64 / self.greedy.len() as f64)
+        success_share(&self.greedy)
     }
 
     pub fn window_success_rate(&self) -> f64 {
-        let n = self.recent.len().max(1);
-        self.recent.iter().filter(|&&s| s).count() as f64 / n as f64
+        success_share(&self.recent).unwrap_or(0.0)
+    }
+}
+
+/// The share of successes in a window of episode outcomes; `None` when it is empty.
+pub(crate) fn success_share(window: &VecDeque<bool>) -> Option<f64> {
+    (!window.is_empty()).then(|| window.iter().filter(|&&s| s).count() as f64 / window.len() as f64)
+}
+
+/// Appends `outcomes` to a window and keeps its newest `cap` entries, or all of `outcomes` when
+/// there are more of them.
+pub(crate) fn push_outcomes(window: &mut VecDeque<bool>, outcomes: &[bool], cap: usize) {
+    window.extend(outcomes);
+    while window.len() > cap.max(outcomes.len()) {
+        window.pop_front();
     }
 }
 
@@ -271,8 +284,8 @@ impl Trainer {
             observations: RunningMeanStd::new(learner.observation_size),
             rewards: RewardScaler::new(ppo.gamma),
             last_success_rate: 0.0,
-            recent: std::collections::VecDeque::new(),
-            greedy: std::collections::VecDeque::new(),
+            recent: VecDeque::new(),
+            greedy: VecDeque::new(),
         };
         Ok(Trainer {
             learner,
@@ -400,12 +413,8 @@ impl Trainer {
         self.state.episodes += episodes as u64;
         self.state.wall_s += started.elapsed().as_secs_f64();
         let success_rate = rollout.successes() as f64 / episodes.max(1) as f64;
-        for t in &rollout.trajectories {
-            self.state.recent.push_back(t.success);
-        }
-        while self.state.recent.len() > SUCCESS_WINDOW.max(episodes) {
-            self.state.recent.pop_front();
-        }
+        let outcomes: Vec<bool> = rollout.trajectories.iter().map(|t| t.success).collect();
+        push_outcomes(&mut self.state.recent, &outcomes, SUCCESS_WINDOW);
         self.state.last_success_rate = self.state.window_success_rate();
         Ok(IterationMetrics {
             iteration: self.state.iteration,
@@ -480,12 +489,8 @@ impl Trainer {
         };
         let mut rng = SplitMix64::new(seed);
         let rollout = run_episodes(&mut self.learner, &seeds, &acting, &mut rng)?;
-        for t in &rollout.trajectories {
-            self.state.greedy.push_back(t.success);
-        }
-        while self.state.greedy.len() > EVAL_WINDOW.max(rollout.trajectories.len()) {
-            self.state.greedy.pop_front();
-        }
+        let outcomes: Vec<bool> = rollout.trajectories.iter().map(|t| t.success).collect();
+        push_outcomes(&mut self.state.greedy, &outcomes, EVAL_WINDOW);
         self.state.wall_s += started.elapsed().as_secs_f64();
         Ok(self.state.greedy_success_rate().unwrap_or(0.0))
     }
