@@ -55,6 +55,77 @@ pub enum CloudError {
     TooFewPoints { kept: usize, needed: usize },
 }
 
+/// Everything the depth image observed (object and background), to tell whether a fitted mesh
+/// would hide a surface the camera saw: a mesh point in front of the nearest observed depth
+/// around its pixel lies in space the camera saw through.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObservedDepth {
+    camera_from_world: Similarity,
+    intrinsics: Intrinsics,
+    /// Metres along the optical axis, row-major; 0 where there is no reading.
+    metres: Vec<f64>,
+}
+
+impl ObservedDepth {
+    /// `None` when the image does not match the intrinsics or the scale is not a positive
+    /// number (the cloud's own checks report those).
+    pub fn new(
+        depth: &DepthImage,
+        intrinsics: &Intrinsics,
+        depth_scale: f64,
+        world_from_camera: &Pose,
+    ) -> Option<ObservedDepth> {
+        let pixels = intrinsics.width as usize * intrinsics.height as usize;
+        if depth.width != intrinsics.width
+            || depth.height != intrinsics.height
+            || depth.data.len() != pixels
+            || !(depth_scale.is_finite() && depth_scale > 0.0)
+        {
+            return None;
+        }
+        Some(ObservedDepth {
+            camera_from_world: camera_from_world(world_from_camera),
+            intrinsics: *intrinsics,
+            metres: depth
+                .data
+                .iter()
+                .map(|&d| f64::from(d) * depth_scale)
+                .collect(),
+        })
+    }
+
+    /// Whether `point_in_world` lies more than `tolerance` in front of the nearest surface the
+    /// camera observed in its pixel's 3 × 3 neighbourhood; `None` when the view cannot tell
+    /// (outside the picture, behind the camera, or no reading around it).
+    pub fn in_free_space(&self, point_in_world: [f64; 3], tolerance: f64) -> Option<bool> {
+        let c = self.camera_from_world.apply(point_in_world);
+        if c[2] <= 1e-6 {
+            return None;
+        }
+        let k = &self.intrinsics;
+        let u = (k.fx * c[0] / c[2] + k.cx).round() as i64;
+        let v = (k.fy * c[1] / c[2] + k.cy).round() as i64;
+        let (w, h) = (i64::from(k.width), i64::from(k.height));
+        if u < 0 || v < 0 || u >= w || v >= h {
+            return None;
+        }
+        let mut nearest = f64::INFINITY;
+        for dv in -1..=1 {
+            for du in -1..=1 {
+                let (x, y) = (u + du, v + dv);
+                if x < 0 || y < 0 || x >= w || y >= h {
+                    continue;
+                }
+                let d = self.metres[(y * w + x) as usize];
+                if d > 0.0 {
+                    nearest = nearest.min(d);
+                }
+            }
+        }
+        nearest.is_finite().then_some(c[2] < nearest - tolerance)
+    }
+}
+
 /// A pose as a rigid similarity (scale 1), e.g. `world_from_camera`.
 pub fn similarity_from_pose(pose: &Pose) -> Similarity {
     Similarity {
@@ -303,6 +374,47 @@ mod tests {
             position: [0.2, -0.1, 1.0],
             quat_wxyz: [0.0, 1.0, 0.0, 0.0],
         }
+    }
+
+    #[test]
+    fn free_space_is_what_the_camera_saw_through() {
+        // The table top at z = 0, 1 m below the camera, seen everywhere except one column of
+        // pixels with no reading.
+        let (width, height) = (40u32, 30u32);
+        let mut data = vec![1000u16; (width * height) as usize];
+        for v in 0..height {
+            data[(v * width + 5) as usize] = 0;
+        }
+        let depth = DepthImage {
+            width,
+            height,
+            data,
+        };
+        let observed =
+            ObservedDepth::new(&depth, &intrinsics(width, height), 0.001, &looking_down())
+                .expect("matching image");
+        let above = |z: f64| [0.2, -0.1, z];
+        assert_eq!(observed.in_free_space(above(0.5), 0.02), Some(true));
+        assert_eq!(observed.in_free_space(above(0.01), 0.02), Some(false));
+        assert_eq!(observed.in_free_space(above(-0.3), 0.02), Some(false));
+        // Behind the camera, and outside the picture: the view cannot tell.
+        assert_eq!(observed.in_free_space(above(1.5), 0.02), None);
+        assert_eq!(observed.in_free_space([5.0, -0.1, 0.5], 0.02), None);
+        // Pixels with no reading count as unknown, but a reading in the 3 × 3 neighbourhood
+        // decides: column 5's neighbours saw the table.
+        let u5 = [0.2 + (5.0 - 19.5) / 100.0 * 0.5, -0.1, 0.5];
+        assert_eq!(observed.in_free_space(u5, 0.02), Some(true));
+        // A depth image that does not match the intrinsics gives no free-space test.
+        assert!(ObservedDepth::new(&depth, &intrinsics(20, 30), 0.001, &looking_down()).is_none());
+        assert!(
+            ObservedDepth::new(
+                &depth,
+                &intrinsics(width, height),
+                f64::NAN,
+                &looking_down()
+            )
+            .is_none()
+        );
     }
 
     fn full_mask(width: u32, height: u32) -> Mask {

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use crate::inputs::mesh::TriMesh;
 
-use super::cloud::{PointCloud, centroid_and_extent, centroid_and_extent_of};
+use super::cloud::{ObservedDepth, PointCloud, centroid_and_extent, centroid_and_extent_of};
 use super::kdtree::{KdTree, squared_distance};
 use super::rng::SplitMix64;
 use super::surface::{SurfacePoint, closest_point_on_triangle, exterior_samples, sample_surface};
@@ -88,6 +88,9 @@ pub struct Alignment {
     pub fitness: f64,
     /// RMS distance of the inliers to their mesh samples, metres.
     pub rmse: f64,
+    /// Share of the fit's camera-facing samples that lie more than [`FREE_SPACE_TOLERANCE`] in
+    /// front of what the depth image observed around their pixel (0 without a depth image).
+    pub free_space_violation: f64,
     /// Fitness of the best refined hypothesis that is a different fit (over 10° or 10 % scale or
     /// 1 cm from the best); 0 when every refined hypothesis found the same fit.
     pub runner_up_fitness: f64,
@@ -119,6 +122,22 @@ pub fn align(
     camera_position: [f64; 3],
     options: &AlignOptions,
 ) -> Result<Alignment, AlignError> {
+    align_in_view(mesh, cloud, camera_position, None, options)
+}
+
+/// [`align`], and when `observed` is given, fits are also ranked by how much of their
+/// camera-facing surface would lie in space the depth image saw through
+/// ([`Alignment::free_space_violation`]). A partial view constrains the scale weakly: a
+/// larger mesh whose flatter side matches the cloud fits it as well, but juts out past the
+/// silhouette in front of the background the camera saw (measured: a bottle in a shelf, fitted
+/// +31 to +47 % large from a stand-in with an invented back, +2 % with this ranking).
+pub fn align_in_view(
+    mesh: &TriMesh,
+    cloud: &PointCloud,
+    camera_position: [f64; 3],
+    observed: Option<&ObservedDepth>,
+    options: &AlignOptions,
+) -> Result<Alignment, AlignError> {
     if cloud.points.is_empty() {
         return Err(AlignError::EmptyCloud);
     }
@@ -132,7 +151,8 @@ pub fn align(
     if samples.len() < MIN_PAIRS {
         return Err(AlignError::EmptyMesh);
     }
-    let problem = Problem::new(mesh, &samples, cloud, camera_position, options);
+    let mut problem = Problem::new(mesh, &samples, cloud, camera_position, options);
+    problem.observed = observed;
     let shuffled = shuffled(&cloud.points, options.seed);
     let coarse_points = &shuffled[..shuffled.len().min(COARSE_CLOUD_POINTS)];
     let refine_points = &shuffled[..shuffled.len().min(REFINE_CLOUD_POINTS)];
@@ -184,6 +204,7 @@ pub fn align(
         world_from_mesh: best.world_from_mesh,
         fitness: best.fitness,
         rmse: best.rmse,
+        free_space_violation: best.free_space,
         runner_up_fitness,
         runner_up_gap: best.fitness - runner_up_fitness,
         hypotheses: usable,
@@ -195,14 +216,20 @@ struct Fit {
     world_from_mesh: Similarity,
     fitness: f64,
     rmse: f64,
+    free_space: f64,
 }
 
+/// Metres in front of the observed depth before a mesh sample counts as in free space: depth
+/// noise, pixel rounding at the silhouette and a stand-in's few-percent errors stay below it.
+pub const FREE_SPACE_TOLERANCE: f64 = 0.02;
+
 impl Fit {
-    /// `Less` when `self` is the better fit: higher fitness, then lower rmse.
+    /// `Less` when `self` is the better fit: higher fitness less free-space violation, then
+    /// lower rmse.
     fn better_than(&self, other: &Fit) -> std::cmp::Ordering {
-        other
-            .fitness
-            .total_cmp(&self.fitness)
+        let key = |f: &Fit| f.fitness - f.free_space;
+        key(other)
+            .total_cmp(&key(self))
             .then(self.rmse.total_cmp(&other.rmse))
     }
 }
@@ -224,6 +251,8 @@ struct Problem<'a> {
     search_radius: f64,
     /// Where the rejection distance stops shrinking, metres.
     reject_floor: f64,
+    /// What the depth image saw, for the free-space ranking.
+    observed: Option<&'a ObservedDepth>,
 }
 
 impl<'a> Problem<'a> {
@@ -264,6 +293,7 @@ impl<'a> Problem<'a> {
             reject_floor: options
                 .inlier_distance
                 .max(REJECT_FLOOR_FRACTION * cloud_extent),
+            observed: None,
         }
     }
 
@@ -444,10 +474,25 @@ impl<'a> Problem<'a> {
         if inliers == 0 || cloud.is_empty() {
             return None;
         }
+        let free_space = self.observed.map_or(0.0, |observed| {
+            let (mut decided, mut free) = (0usize, 0usize);
+            for point in &visible.points {
+                if let Some(in_free) = observed.in_free_space(*point, FREE_SPACE_TOLERANCE) {
+                    decided += 1;
+                    free += usize::from(in_free);
+                }
+            }
+            if decided == 0 {
+                0.0
+            } else {
+                free as f64 / decided as f64
+            }
+        });
         Some(Fit {
             world_from_mesh,
             fitness: inliers as f64 / cloud.len() as f64,
             rmse: (squared_sum / inliers as f64).sqrt(),
+            free_space,
         })
     }
 

@@ -10,7 +10,7 @@ use crate::inputs::image::{load_depth, load_mask};
 use crate::inputs::mesh::load_mesh;
 use crate::math::quaternion_from_wxyz;
 use crate::plan::{Intrinsics, Pose};
-use crate::real2sim::cloud::back_project;
+use crate::real2sim::cloud::{ObservedDepth, back_project};
 use crate::real2sim::surface::exterior_samples;
 
 /// An axis-aligned box from `lo` to `hi`, outward winding, 12 triangles.
@@ -209,6 +209,7 @@ fn empty_inputs_are_errors() {
 /// One task's view and its true `world_from_generated`, from the asset files.
 struct TaskView {
     cloud: PointCloud,
+    observed: ObservedDepth,
     camera: [f64; 3],
     generated: TriMesh,
     world_from_generated: Similarity,
@@ -253,6 +254,8 @@ fn load_task(task: &str) -> TaskView {
     let depth_scale = scene["depth_scale"].as_f64().expect("depth_scale");
     let cloud =
         back_project(&depth, &mask, &intrinsics, depth_scale, &world_from_camera).expect("cloud");
+    let observed =
+        ObservedDepth::new(&depth, &intrinsics, depth_scale, &world_from_camera).expect("depth");
     let object = &scene["object"];
     let generated_path = dir.join(object["generated_mesh"].as_str().expect("path"));
     let generated = load_mesh(&generated_path).expect("generated mesh");
@@ -281,6 +284,7 @@ fn load_task(task: &str) -> TaskView {
     };
     TaskView {
         cloud,
+        observed,
         camera: world_from_camera.position,
         generated,
         world_from_generated: world_from_object.compose(&generated_from_object.inverse()),
@@ -297,51 +301,59 @@ const TASKS: [&str; 7] = [
     "open_microwave",
 ];
 
-/// Aligns every task's generated mesh to its view and prints the errors; the scale must be
-/// within 2 % on the tasks whose objects the view shows well.
+/// Aligns every task's generated mesh (the `typical` stand-in, whose invented side and
+/// proportions are deliberately wrong) to its view, without and with the free-space ranking,
+/// and prints the errors against the stand-in's own normalisation. With the ranking the scale
+/// must hold within 15 % everywhere and 5 % on the bowl, which the view shows well.
 #[test]
 fn generated_meshes_align_to_the_task_views() {
     for task in TASKS {
         let view = load_task(task);
-        let started = Instant::now();
-        let fit = align(
-            &view.generated,
-            &view.cloud,
-            view.camera,
-            &AlignOptions::default(),
-        )
-        .expect("aligns");
-        let elapsed = started.elapsed();
         let truth = view.world_from_generated;
-        let found = fit.world_from_mesh;
-        let scale_error = found.scale / truth.scale - 1.0;
-        let rotation_error = found.rotation.angle_to(&truth.rotation).to_degrees();
-        // Symmetric objects (bowl, can, bottles) have no yaw to recover: the up axis still
-        // must be right.
         let up = |s: &Similarity| s.rotation * Vector3::z();
-        let up_error = up(&found).angle(&up(&truth)).to_degrees();
-        eprintln!(
-            "{task:>16}: {} cloud points, scale error {:+.2}%, rotation error {rotation_error:.1}° (up axis {up_error:.1}°), fitness {:.3}, rmse {:.1} mm, runner-up {:.3} (gap {:.3}), {} hypotheses, {:.0} ms",
-            view.cloud.points.len(),
-            scale_error * 100.0,
-            fit.fitness,
-            fit.rmse * 1e3,
-            fit.runner_up_fitness,
-            fit.runner_up_gap,
-            fit.hypotheses,
-            elapsed.as_secs_f64() * 1e3,
-        );
-        // The can lies on its side: a cylinder's side view pins its scale only weakly, and the
-        // generated mesh's shape noise is 5 % of its radius. Measured −2.2 % (the exact reference
-        // mesh gives −2.2 % too), so it is held to 3 % until that is solved.
-        let limit = match task {
-            "slide_bowl" => 0.02,
-            "push_up_ramp" => 0.03,
-            _ => f64::INFINITY,
-        };
+        let mut scale_errors = Vec::new();
+        for observed in [None, Some(&view.observed)] {
+            let started = Instant::now();
+            let fit = align_in_view(
+                &view.generated,
+                &view.cloud,
+                view.camera,
+                observed,
+                &AlignOptions::default(),
+            )
+            .expect("aligns");
+            let elapsed = started.elapsed();
+            let found = fit.world_from_mesh;
+            let scale_error = found.scale / truth.scale - 1.0;
+            let rotation_error = found.rotation.angle_to(&truth.rotation).to_degrees();
+            // Symmetric objects (bowl, can, bottles) have no yaw to recover: the up axis is
+            // what to look at.
+            let up_error = up(&found).angle(&up(&truth)).to_degrees();
+            eprintln!(
+                "{task:>16} {}: {} cloud points, scale error {:+.2}%, rotation error {rotation_error:.1}° (up axis {up_error:.1}°), fitness {:.3}, rmse {:.1} mm, free space {:.3}, runner-up {:.3} (gap {:.3}), {} hypotheses, {:.0} ms",
+                if observed.is_some() {
+                    "in view"
+                } else {
+                    "cloud only"
+                },
+                view.cloud.points.len(),
+                scale_error * 100.0,
+                fit.fitness,
+                fit.rmse * 1e3,
+                fit.free_space_violation,
+                fit.runner_up_fitness,
+                fit.runner_up_gap,
+                fit.hypotheses,
+                elapsed.as_secs_f64() * 1e3,
+            );
+            scale_errors.push(scale_error);
+        }
+        let limit = if task == "slide_bowl" { 0.05 } else { 0.15 };
         assert!(
-            scale_error.abs() <= limit,
-            "{task}: scale error {scale_error}"
+            scale_errors[1].abs() <= limit,
+            "{task}: scale error {} in the view (cloud only: {})",
+            scale_errors[1],
+            scale_errors[0]
         );
     }
 }

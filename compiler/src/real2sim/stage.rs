@@ -9,11 +9,11 @@ use serde::{Deserialize, Serialize};
 use zerobot_spec::{Diagnostic, Span, TaskFile};
 
 use super::clean::{MeshReport, clean_mesh};
-use super::cloud::{PointCloud, back_project};
+use super::cloud::{ObservedDepth, PointCloud, back_project};
 use super::decimate::{DECIMATE_ABOVE, DECIMATE_TARGET, decimate};
 use super::decompose::{convex_decomposition, write_hulls};
 use super::generator::{ENV_VAR as GENERATOR_ENV_VAR, GeneratorError, find_setting, generate};
-use super::icp::{AlignOptions, align};
+use super::icp::{AlignOptions, align_in_view};
 use super::library::{load_library, rank_by_similarity};
 use super::metrics::{bbox, bbox_diagonal, chamfer, fit_quality};
 use super::poisson::{PoissonOptions, poisson_mesh};
@@ -25,7 +25,7 @@ use crate::math::{clean_zero, wxyz};
 use crate::plan::{ObjectAssets, ObjectMesh, Plan, Pose, ViewConfig};
 
 /// Bumped when the stage's outputs change for the same inputs (invalidates every cache).
-pub const STAGE_VERSION: u32 = 3;
+pub const STAGE_VERSION: u32 = 4;
 /// A fit that explains less of the cloud than this is refused.
 pub const MIN_FITNESS: f64 = 0.8;
 /// Metres: cloud points this close to the fitted surface count as explained.
@@ -117,7 +117,7 @@ pub fn run_stage(
         return Ok(Vec::new());
     };
     let base = input.task_dir;
-    let cloud = view_cloud(&view, base, input.task)?;
+    let seen = view_cloud(&view, base, input.task)?;
     let view_key = view_key(plan, &view);
     let max_hulls = plan
         .variants
@@ -169,7 +169,7 @@ pub fn run_stage(
             .par_iter()
             .map(|(mesh, _)| {
                 let started = Instant::now();
-                let fitted = fit_source(mesh, &cloud, &view, plan, input, &view_key, max_hulls);
+                let fitted = fit_source(mesh, &seen, &view, plan, input, &view_key, max_hulls);
                 (fitted, started.elapsed().as_secs_f64())
             })
             .collect()
@@ -263,11 +263,18 @@ struct Fitted {
     from_cache: bool,
 }
 
+/// What the view gives the fit: the object's cloud, and the whole depth image for the
+/// free-space ranking.
+struct SeenView {
+    cloud: PointCloud,
+    depth: Option<ObservedDepth>,
+}
+
 fn view_cloud(
     view: &ViewConfig,
     base: &Path,
     task: &TaskFile,
-) -> Result<PointCloud, Vec<Diagnostic>> {
+) -> Result<SeenView, Vec<Diagnostic>> {
     let spans = task
         .object
         .view
@@ -294,12 +301,22 @@ fn view_cloud(
             .label("this image"),
         ]
     })?;
-    back_project(&depth, &mask, &view.intrinsics, view.depth_scale, &view.world_from_camera).map_err(|error| {
+    let observed = ObservedDepth::new(
+        &depth,
+        &view.intrinsics,
+        view.depth_scale,
+        &view.world_from_camera,
+    );
+    let cloud = back_project(&depth, &mask, &view.intrinsics, view.depth_scale, &view.world_from_camera).map_err(|error| {
         vec![
             Diagnostic::new("compiler::view_cloud", mask_span, format!("real2sim found no usable object cloud in the view: {error}"))
                 .label("this mask over the depth image")
                 .help("the mask must cover the object where the depth camera saw it; check that mask, depth and intrinsics come from the same view"),
         ]
+    })?;
+    Ok(SeenView {
+        cloud,
+        depth: observed,
     })
 }
 
@@ -372,13 +389,14 @@ fn generated_span(task: &TaskFile) -> Span {
 #[allow(clippy::too_many_arguments)]
 fn fit_source(
     mesh: &ObjectMesh,
-    cloud: &PointCloud,
+    seen: &SeenView,
     view: &ViewConfig,
     plan: &Plan,
     input: &StageInput,
     view_key: &str,
     max_hulls: u32,
 ) -> Result<Fitted, Diagnostic> {
+    let (cloud, observed) = (&seen.cloud, seen.depth.as_ref());
     let span = span_of_mesh(input.task, mesh);
     let fail = |code: &'static str, message: String, help: &str| {
         Diagnostic::new(code, span, message)
@@ -475,7 +493,7 @@ fn fit_source(
                 )
             })?;
             let (clean, report) = prepare_mesh(&raw);
-            let fit = align(&clean, cloud, camera, &options).map_err(|e| {
+            let fit = align_in_view(&clean, cloud, camera, observed, &options).map_err(|e| {
                 fail(
                     "compiler::alignment_failed",
                     format!("the mesh `{path}` could not be aligned to the view: {e}"),
@@ -527,7 +545,7 @@ fn fit_source(
                     )
                 })?;
             let (clean, report) = prepare_mesh(&best.mesh);
-            let fit = align(&clean, cloud, camera, &options).map_err(|e| {
+            let fit = align_in_view(&clean, cloud, camera, observed, &options).map_err(|e| {
                 fail(
                     "compiler::alignment_failed",
                     format!(
