@@ -187,6 +187,8 @@ pub struct StandInRow {
     pub comparison: Comparison,
     pub planes: usize,
     pub observed_share: Option<f64>,
+    /// Peak drift of the unseen side used (fraction of the largest extent).
+    pub drift: Option<f64>,
 }
 
 fn run(root: &Path, severity: Severity) -> Result<(), String> {
@@ -233,6 +235,7 @@ fn run(root: &Path, severity: Severity) -> Result<(), String> {
                 comparison,
                 planes: made.construction.as_ref().map_or(0, |c| c.planes.len()),
                 observed_share: made.construction.as_ref().map(|c| c.observed_share),
+                drift: made.construction.as_ref().map(|c| c.drift),
             });
             if level == severity {
                 chosen = Some(made);

@@ -74,16 +74,23 @@ models (InstantMesh, TripoSR, SF3D) err, by `assetgen/src/standin/` — a stand-
    quarter of it; gaps narrower than `gap` are closed.
 4. Smooth (Gaussian of `smoothing` on the occupancy), extract the surface (marching
    tetrahedra), simplify to about 20,000 triangles (meshoptimizer's edge collapse).
-5. A seeded proportion error per axis — horizontal viewing direction (depth), across it,
+5. The unseen side drifts: a smooth random warp of space (three sinusoidal modes, 0.3–0.6
+   cycles across the object, peak `drift` of the largest extent) scaled by how unseen each
+   point is (a smoothstep of its distance to the nearest seen point, 0 on the seen surface,
+   1 from a fifth of the largest extent on). A warp rather than a normal offset, so thin
+   parts bend instead of turning inside out; its amplitude is cut by 30 % steps until the
+   warp's Jacobian determinant is ≥ 0.3 at every vertex (one-to-one: the surface stays closed
+   and does not cross itself; the table's `drift` column is the amplitude used).
+6. A seeded proportion error per axis — horizontal viewing direction (depth), across it,
    vertical; σ as below, clipped at 2.5 σ — and smooth normal displacement (`noise`, a
    fraction of the largest extent).
-6. Normalise to a unit box and yaw, as the earlier stand-in did.
+7. Normalise to a unit box and yaw, as the earlier stand-in did.
 
-| severity | proportion σ (depth, across, up) | min_thickness | gap | smoothing | noise |
-|---|---|---|---|---|---|
-| `mild` | — (the earlier stand-in: the true mesh, normalised, yawed, 1.5 % ripple) | — | — | — | 1.5 % |
-| `typical` (the library's) | 6 %, 3 %, 3 % | 4 mm | 4 mm | 2 mm | 1.2 % |
-| `hard` | 20 %, 10 %, 10 % | 8 mm | 8 mm | 4 mm | 3 % |
+| severity | proportion σ (depth, across, up) | drift | min_thickness | gap | smoothing | noise |
+|---|---|---|---|---|---|---|
+| `mild` | — (the earlier stand-in: the true mesh, normalised, yawed, 1.5 % ripple) | — | — | — | — | 1.5 % |
+| `typical` (the library's) | 12 %, 4 %, 4 % | 35 % | 4 mm | 4 mm | 2 mm | 1.2 % |
+| `hard` | 20 %, 10 %, 10 % | 45 % | 8 mm | 8 mm | 4 mm | 3 % |
 
 Build another severity with `cargo run --release -p zerobot-assetgen -- tasks/assets --severity
 mild|typical|hard` (every other asset is the same for all three).
@@ -99,16 +106,23 @@ the table below assumes), and the same model moves by 0.03–0.1 between protoco
 test sets (GSO, OmniObject3D) are household objects of every shape, and TripoSR's and SPAR3D's
 drop simple boxes and cylinders.
 
-**Where `typical` stands** (table below): Chamfer 0.02–0.06 and F-score 0.81–1.00 —
-*milder* than the published range for all seven tasks; `hard` comes closer (Chamfer
-0.05–0.10, F-score 0.58–0.88). The task objects are the simple primitives those benchmarks
-leave out (a box, cylinders, a bowl, a box microwave), whose unseen side a mirror completes
-well; a larger proportion error would reach the published Chamfer, but then the ICP's scale
-from a partial view strays by 25–50 % (measured with 10 %/5 % proportion σ: the bowl +47 %,
-the bottle +50 %), which a real system with a tracker would notice. The ICP scale errors of
-`typical` against the reference (`zerobot real2sim TASK --json`, `scale_error_rel`): bowl
-+0.8 %, tumbler +7.0 %, can +8.6 %, book +2.5 %, bottle +4.6 %, tea bottle +2.6 %, microwave
-+7.7 %.
+**Where `typical` stands** (table below): Chamfer 0.045–0.079 and F-score 0.72–0.91 in
+[-1, 1]³. That is below the published Chamfer range as we compute it (the mean of the two
+directions; evaluations that add the two directions, as many do, would read 0.09–0.16, inside
+it for six of seven) and milder than the published F-score for all seven tasks (the can, at
+0.73, and the microwave, at 0.72, come nearest). `hard` reaches the published range for the can
+(0.121 / 0.44) and the microwave (0.105 / 0.58). Why not further: the stand-in keeps the seen
+side exact (the issue's rule, and what a metric fit needs), while the published models also err
+on the side they saw (low-resolution triplanes, the input view re-synthesised), and their test
+sets are household objects of every shape, not the simple primitives here (a box, cylinders, a
+bowl, a box microwave), whose unseen side a mirror completes well. The limit that set
+`typical`: the ICP's scale from a partial view. Larger errors of the invented side made the fit
+pick a larger mesh whose flatter side matches the cloud (the bottle in the shelf +31 to +47 %),
+until the fit also ranked its hypotheses by how much of the mesh would lie in space the camera
+saw through (`compiler/src/real2sim/icp.rs`, `align_in_view`); with that ranking the ICP scale
+errors of `typical` against the reference (`zerobot real2sim TASK --json`, `scale_error_rel`)
+are: bowl 2.3 %, tea bottle 2.6 %, bottle 5.2 %, can 9.6 %, book 9.7 %, tumbler 10.9 %,
+microwave 14.7 %.
 "#;
 
 /// The table of every task's stand-in against its reference mesh, all severities.
@@ -118,14 +132,15 @@ pub fn stand_in_table(rows: &[crate::StandInRow], built: crate::standin::Severit
 nearest-surface distances, in mm and with the reference's largest extent scaled to 2 ([-1, 1]³); \
 F-score at 0.1 in those units (5 % of the largest extent); size: largest relative error of the \
 three box extents; IoU: volume intersection over union on a 1/100 grid; planes: mirror planes \
-the view supported; observed: share of the true volume the view observed.\n\n"
+the view supported; observed: share of the true volume the view observed; drift: peak drift of \
+the unseen side used, as a share of the largest extent.\n\n"
     );
-    out.push_str("| task | object | severity | triangles | Chamfer (mm) | Chamfer [-1,1]³ | F-score@0.1 | size error | IoU | planes | observed |\n");
-    out.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    out.push_str("| task | object | severity | triangles | Chamfer (mm) | Chamfer [-1,1]³ | F-score@0.1 | size error | IoU | planes | observed | drift |\n");
+    out.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for row in rows {
         let c = &row.comparison;
         out.push_str(&format!(
-            "| {} | {} | {} | {} | {:.2} | {:.4} | {:.3} | {:.1} % | {:.3} | {} | {} |\n",
+            "| {} | {} | {} | {} | {:.2} | {:.4} | {:.3} | {:.1} % | {:.3} | {} | {} | {} |\n",
             row.task,
             row.object,
             row.severity,
@@ -142,6 +157,8 @@ the view supported; observed: share of the true volume the view observed.\n\n"
             },
             row.observed_share
                 .map_or("–".into(), |s| format!("{:.0} %", s * 100.0)),
+            row.drift
+                .map_or("–".into(), |d| format!("{:.0} %", d * 100.0)),
         ));
     }
     out

@@ -192,6 +192,35 @@ impl Grid {
             .collect()
     }
 
+    /// `values` at `p` by trilinear interpolation of the cell centres (clamped to the grid).
+    pub fn sample(&self, values: &[f64], p: Vec3) -> f64 {
+        let mut base = [0usize; 3];
+        let mut frac = [0.0f64; 3];
+        for k in 0..3 {
+            let top = self.dims[k].saturating_sub(1);
+            let f = ((p[k] - self.origin[k]) / self.cell - 0.5).clamp(0.0, top as f64);
+            base[k] = (f.floor() as usize).min(top.saturating_sub(1));
+            frac[k] = if top == 0 { 0.0 } else { f - base[k] as f64 };
+        }
+        let mut sum = 0.0;
+        for corner in 0..8usize {
+            let mut at = base;
+            let mut weight = 1.0;
+            for k in 0..3 {
+                if corner >> k & 1 == 1 {
+                    at[k] = (at[k] + 1).min(self.dims[k] - 1);
+                    weight *= frac[k];
+                } else {
+                    weight *= 1.0 - frac[k];
+                }
+            }
+            if weight > 0.0 {
+                sum += weight * values[self.index(at[0], at[1], at[2])];
+            }
+        }
+        sum
+    }
+
     /// A separable Gaussian blur of `values` with standard deviation `sigma` metres (cells
     /// beyond the border count as 0).
     pub fn blur(&self, values: &[f64], sigma: f64) -> Vec<f64> {

@@ -19,7 +19,9 @@
 //! 3. **Thin parts.** Parts thinner than `min_thickness` (what an opening with a ball of half
 //!    that size removes) are dilated, and gaps narrower than `gap` are closed.
 //! 4. **Smooth** (a Gaussian on the occupancy), extract the surface (marching tetrahedra).
-//! 5. **Proportions and surface noise.** A seeded scale error per axis — along the horizontal
+//! 5. **The invented side drifts**: a smooth one-to-one warp of space, faded in with the distance
+//!    from the seen surface, so the completion is plausible but not the truth.
+//! 6. **Proportions and surface noise.** A seeded scale error per axis — along the horizontal
 //!    viewing direction (depth), across it, and vertically — and smooth normal displacement.
 //!
 //! The caller then normalises it to a unit box and yaws it, as before. `Severity::Mild` is the
@@ -65,11 +67,12 @@ impl Severity {
         match self {
             Severity::Mild => None,
             Severity::Typical => Some(Params {
-                proportion_sigma: [0.06, 0.03, 0.03],
+                proportion_sigma: [0.12, 0.04, 0.04],
                 min_thickness: 0.004,
                 gap: 0.004,
                 smoothing: 0.002,
                 noise: 0.012,
+                drift: 0.35,
             }),
             Severity::Hard => Some(Params {
                 proportion_sigma: [0.20, 0.10, 0.10],
@@ -77,6 +80,7 @@ impl Severity {
                 gap: 0.008,
                 smoothing: 0.004,
                 noise: 0.03,
+                drift: 0.45,
             }),
         }
     }
@@ -106,6 +110,9 @@ pub struct Params {
     pub smoothing: f64,
     /// Peak normal displacement as a fraction of the largest extent.
     pub noise: f64,
+    /// Peak displacement of the unseen side (a smooth warp of space that fades in with the
+    /// distance from the seen surface), as a fraction of the largest extent.
+    pub drift: f64,
 }
 
 /// Cells across the largest extent of the object.
@@ -122,6 +129,9 @@ pub struct Construction {
     pub observed_share: f64,
     /// The relative scale errors drawn: depth, across, vertical.
     pub proportion_error: [f64; 3],
+    /// Peak displacement of the unseen side used (fraction of the largest extent; below the
+    /// severity's when the warp had to be damped to stay one-to-one).
+    pub drift: f64,
     /// Solid cells of the completion on the grid's border (emptied so the surface closes).
     pub clipped_cells: usize,
 }
@@ -249,8 +259,25 @@ fn on_grid(
         return Err("the completed shape is empty".into());
     }
 
-    // Step 5: proportions about the bounding-box centre, then the surface noise.
+    // Step 5: the unseen side drifts (a smooth warp of space, so the surface stays closed and
+    // does not cross itself), then proportions about the bounding-box centre, then the
+    // surface noise.
     let mut random = SplitMix64::new(seed);
+    let unseen = unseen_weight(&grid, &seen, largest);
+    let mut drift_random = SplitMix64::new(seed ^ DRIFT_STREAM);
+    let mut drift = Drift::new(params.drift * largest, largest, &mut drift_random);
+    let warp = |drift: &Drift, p: Vec3| add(p, scale(drift.at(p), grid.sample(&unseen, p)));
+    // Keep the warp one-to-one where the surface is (Jacobian determinant ≥ 0.3).
+    while drift.amplitude > 1e-3 * largest
+        && surface
+            .vertices
+            .iter()
+            .any(|&p| jacobian_determinant(|q| warp(&drift, q), p, cell) < 0.3)
+    {
+        drift.amplitude *= 0.7;
+    }
+    let drift_used = drift.amplitude / largest;
+    let surface = surface.map_vertices(|p| warp(&drift, p));
     let proportion_error = params
         .proportion_sigma
         .map(|sigma| (sigma * random.gaussian()).clamp(-2.5 * sigma, 2.5 * sigma));
@@ -280,6 +307,7 @@ fn on_grid(
             planes,
             observed_share: observed as f64 / total as f64,
             proportion_error,
+            drift: drift_used,
             clipped_cells: clipped,
         },
     ))
@@ -478,6 +506,84 @@ fn proportion_axes(view: &View) -> [Vec3; 3] {
     [depth, across, up]
 }
 
+/// How unseen each point is: 0 on the seen surface, rising smoothly (a smoothstep of the
+/// distance to the nearest seen point) to 1 at [`UNSEEN_RAMP`] of the largest extent from it.
+/// The distance is 1-Lipschitz, so the weight's gradient stays below 1.5 / ramp.
+fn unseen_weight(grid: &Grid, seen: &[Vec3], largest: f64) -> Vec<f64> {
+    let mut marked = vec![false; grid.cell_count()];
+    for p in seen {
+        let at = [0, 1, 2].map(|k| ((p[k] - grid.origin[k]) / grid.cell).floor());
+        if (0..3).all(|k| at[k] >= 0.0 && at[k] < grid.dims[k] as f64) {
+            marked[grid.index(at[0] as usize, at[1] as usize, at[2] as usize)] = true;
+        }
+    }
+    let ramp = UNSEEN_RAMP * largest;
+    grid.distance_to(&marked)
+        .into_iter()
+        .map(|d| {
+            let t = (d / ramp).clamp(0.0, 1.0);
+            t * t * (3.0 - 2.0 * t)
+        })
+        .collect()
+}
+
+/// The random stream of the unseen side's drift (kept apart from the proportion draws).
+const DRIFT_STREAM: u64 = 0x5eed_d71f_7a11_0001;
+
+/// det ∂f/∂p at `p` by central differences of step `h`.
+fn jacobian_determinant(f: impl Fn(Vec3) -> Vec3, p: Vec3, h: f64) -> f64 {
+    let column = |k: usize| {
+        let mut a = p;
+        let mut b = p;
+        a[k] += h;
+        b[k] -= h;
+        scale(sub(f(a), f(b)), 0.5 / h)
+    };
+    let (x, y, z) = (column(0), column(1), column(2));
+    dot(x, cross(y, z))
+}
+
+/// Distance from the seen surface (fraction of the largest extent) at which a point counts as
+/// fully unseen.
+const UNSEEN_RAMP: f64 = 0.2;
+
+/// A smooth random displacement field of peak `amplitude`: three sinusoidal modes of random
+/// displacement direction, wave direction and phase, 0.3 to 0.6 cycles across `size`. Its
+/// gradient stays below 0.6 · 2π · amplitude / size; whether the weighted warp stays one-to-one
+/// is checked where the surface is (its Jacobian determinant) and the amplitude cut if not.
+struct Drift {
+    modes: Vec<(Vec3, Vec3, f64)>,
+    amplitude: f64,
+}
+
+impl Drift {
+    fn new(amplitude: f64, size: f64, random: &mut SplitMix64) -> Drift {
+        let modes = (0..3)
+            .map(|_| {
+                let direction =
+                    normalize([random.gaussian(), random.gaussian(), random.gaussian()]);
+                let wave = normalize([random.gaussian(), random.gaussian(), random.gaussian()]);
+                let frequency = std::f64::consts::TAU * (0.3 + 0.3 * random.uniform()) / size;
+                let phase = std::f64::consts::TAU * random.uniform();
+                (direction, scale(wave, frequency), phase)
+            })
+            .collect();
+        Drift { modes, amplitude }
+    }
+
+    fn at(&self, p: Vec3) -> Vec3 {
+        let weight = self.amplitude / self.modes.len() as f64;
+        self.modes
+            .iter()
+            .fold([0.0; 3], |sum, (direction, wave, phase)| {
+                add(
+                    sum,
+                    scale(*direction, weight * (dot(*wave, p) + phase).sin()),
+                )
+            })
+    }
+}
+
 /// Smooth normal displacement of peak `amplitude`: three low-frequency waves (about one cycle
 /// across the object) and three at four times that frequency with a quarter of the weight.
 fn displace(mesh: &TriMesh, amplitude: f64, random: &mut SplitMix64) -> TriMesh {
@@ -528,6 +634,7 @@ mod tests {
         Params {
             proportion_sigma: [0.0; 3],
             noise: 0.0,
+            drift: 0.0,
             ..*params
         }
     }
@@ -608,7 +715,8 @@ mod tests {
 
     #[test]
     fn the_seen_side_is_kept() {
-        // Without the proportion error and the noise, the seen surface stays where it was.
+        // Without the proportion error and the noise, the seen surface stays where it was: the
+        // completion and the unseen side's drift (kept at typical's) leave it in place.
         let objects = all_objects();
         let scenes = all_scenes(shelf());
         let Some(scene) = scenes.iter().find(|s| s.task == "slide_bowl") else {
@@ -623,8 +731,13 @@ mod tests {
         let Some(params) = Severity::Typical.params() else {
             panic!("typical has parameters");
         };
-        let (mesh, _) =
-            from_view(&bowl.reference, &view, &exact(&params), 1).unwrap_or_else(|e| panic!("{e}"));
+        let drifting = Params {
+            drift: params.drift,
+            ..exact(&params)
+        };
+        let (mesh, made) =
+            from_view(&bowl.reference, &view, &drifting, 1).unwrap_or_else(|e| panic!("{e}"));
+        assert!(made.drift > 0.1, "drift {}", made.drift);
         let vertices = mesh
             .vertices
             .iter()
