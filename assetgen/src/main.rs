@@ -3,7 +3,6 @@
 //! Usage: `zerobot-assetgen <output-dir>`
 
 mod backgrounds;
-mod library;
 mod mesh;
 mod noise;
 mod objects;
@@ -269,7 +268,6 @@ fn run(root: &Path, severity: Severity) -> Result<(), String> {
     }
     let table = readme::stand_in_table(&rows, severity);
     println!("{table}");
-    library::write_library(root)?;
     write_text(&root.join("README.md"), &readme::readme(&table))?;
     Ok(())
 }

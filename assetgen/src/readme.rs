@@ -34,6 +34,11 @@ Objects: book, can, bowl, tea_bottle, bottle, tumbler, microwave.
   `palm`, `left_finger`, `right_finger` (prismatic, 0..0.04 m), fixed `tcp`. z = approach,
   y = closing axis.
 
+## library/
+- The ACDC-NN baseline's retrieval library: 42 third-party meshes (robosuite 1.5.2, MIT;
+  pybullet 3.2.7's `pybullet_data`, zlib), converted by `python3
+  scripts/library_from_packages.py`, not by this build; see `library/README.md`.
+
 ## <task>/ (multistage_book, push_up_ramp, slide_bowl, novel_poses, pull_from_shelf, grasp_handle, open_microwave)
 - `view/rgb.png` — 320×240 8-bit RGB, Lambert shading with the light at the camera (0.25
   ambient), black where nothing is hit.

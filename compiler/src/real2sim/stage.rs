@@ -14,7 +14,7 @@ use super::decimate::{DECIMATE_ABOVE, DECIMATE_TARGET, decimate};
 use super::decompose::{convex_decomposition, write_hulls};
 use super::generator::{ENV_VAR as GENERATOR_ENV_VAR, GeneratorError, find_setting, generate};
 use super::icp::{AlignOptions, align_in_view};
-use super::library::{load_library, rank_by_similarity};
+use super::library::{load_library, rank_by_similarity, same_object};
 use super::metrics::{bbox, bbox_diagonal, chamfer, fit_quality};
 use super::poisson::{PoissonOptions, poisson_mesh};
 use super::render::render_report;
@@ -25,7 +25,13 @@ use crate::math::{clean_zero, wxyz};
 use crate::plan::{ObjectAssets, ObjectMesh, Plan, Pose, ViewConfig};
 
 /// Bumped when the stage's outputs change for the same inputs (invalidates every cache).
-pub const STAGE_VERSION: u32 = 4;
+pub const STAGE_VERSION: u32 = 5;
+/// How many of the library meshes nearest by the view's shape ACDC-NN fits before it keeps the
+/// best-fitting one.
+const RETRIEVAL_CANDIDATES: usize = 3;
+/// A retrieved mesh fitted larger than this multiple of the view cloud's bounding-box diagonal
+/// is implausible: one view shows well over a third of an object.
+const MAX_RETRIEVED_SIZE_RATIO: f64 = 3.0;
 /// A fit that explains less of the cloud than this is refused.
 pub const MIN_FITNESS: f64 = 0.8;
 /// Metres: cloud points this close to the fitted surface count as explained.
@@ -531,30 +537,71 @@ fn fit_source(
         }
         ObjectMesh::NearestInLibrary { library } => {
             let meshes = load_library(&input.task_dir.join(library)).map_err(|e| {
-                fail("compiler::library_unreadable", format!("acdc_nn: the mesh library `{library}`: {e}"), "create the library (`cargo run --release -p zerobot-assetgen -- tasks/assets`) or point the task at one")
+                fail("compiler::library_unreadable", format!("acdc_nn: the mesh library `{library}`: {e}"), "build the library (`python3 scripts/library_from_packages.py`) or point the task at one")
             })?;
+            // The task's own object never takes part in its retrieval.
+            let own: Vec<TriMesh> = plan
+                .inputs
+                .iter()
+                .filter(|i| i.role == "object.mesh.reference" || i.role == "object.mesh.generated")
+                .filter_map(|i| load_mesh(&input.task_dir.join(&i.path)).ok())
+                .collect();
+            let meshes: Vec<_> = meshes
+                .into_iter()
+                .filter(|m| !own.iter().any(|o| same_object(o, &m.mesh)))
+                .collect();
             let ranking = rank_by_similarity(cloud, camera, &meshes);
-            let best = ranking
-                .first()
-                .and_then(|(i, _)| meshes.get(*i))
-                .ok_or_else(|| {
-                    fail(
-                        "compiler::library_unreadable",
-                        format!("acdc_nn: the mesh library `{library}` is empty"),
-                        "add meshes to the library",
-                    )
-                })?;
-            let (clean, report) = prepare_mesh(&best.mesh);
-            let fit = align_in_view(&clean, cloud, camera, observed, &options).map_err(|e| {
-                fail(
-                    "compiler::alignment_failed",
+            if ranking.is_empty() {
+                return Err(fail(
+                    "compiler::library_unreadable",
                     format!(
-                        "acdc_nn: the library mesh `{}` could not be aligned: {e}",
-                        best.name
+                        "acdc_nn: the mesh library `{library}` holds no mesh but the task's own object"
                     ),
+                    "add meshes of other objects to the library",
+                ));
+            }
+            // Retrieval then registration: the nearest few by the view's shape are each fitted,
+            // and the one that explains the view best is kept (a lone nearest mesh that cannot
+            // fit the view, e.g. a tray for a bowl, would fail the fitness gate).
+            let mut chosen = None;
+            let mut last_error = None;
+            for (index, _) in ranking.iter().take(RETRIEVAL_CANDIDATES) {
+                let Some(candidate) = meshes.get(*index) else {
+                    continue;
+                };
+                let (clean, report) = prepare_mesh(&candidate.mesh);
+                match align_in_view(&clean, cloud, camera, observed, &options) {
+                    Ok(fit) => {
+                        // A fit far larger than anything the view shows (a small disc blown
+                        // up under the table to take the bowl's cloud) ranks last.
+                        let fitted = fit.world_from_mesh.scale * diagonal(&clean.vertices);
+                        let plausible =
+                            fitted <= MAX_RETRIEVED_SIZE_RATIO * diagonal(&cloud.points);
+                        let key = fit.fitness
+                            - fit.free_space_violation
+                            - if plausible { 0.0 } else { 1.0 };
+                        let better = chosen.as_ref().is_none_or(
+                            |(best_key, best_rmse, ..): &(f64, f64, _, _, _, _)| {
+                                key > *best_key || (key == *best_key && fit.rmse < *best_rmse)
+                            },
+                        );
+                        if better {
+                            chosen = Some((key, fit.rmse, candidate, clean, report, fit));
+                        }
+                    }
+                    Err(e) => last_error = Some((candidate.name.clone(), e)),
+                }
+            }
+            let Some((_, _, best, clean, report, fit)) = chosen else {
+                let why = last_error
+                    .map(|(name, e)| format!(" (`{name}`: {e})"))
+                    .unwrap_or_default();
+                return Err(fail(
+                    "compiler::alignment_failed",
+                    format!("acdc_nn: no retrieved library mesh could be aligned{why}"),
                     "check the library",
-                )
-            })?;
+                ));
+            };
             (
                 format!("nearest_in_library:{}", best.name),
                 clean,
@@ -604,9 +651,14 @@ fn fit_source(
     };
     let mesh_in_world = world_mesh(&metric, &world_from_object);
     let (fitness, rmse) = fit_quality(&mesh_in_world, cloud, INLIER_DISTANCE);
-    // The Poisson surface is built from the cloud itself: how well it explains the cloud is its
-    // quality as a baseline, reported, not a failed alignment.
-    if fitness < MIN_FITNESS && !matches!(mesh, ObjectMesh::PoissonFromView) {
+    // The Poisson surface is built from the cloud itself, and a retrieved mesh is the nearest
+    // the library holds (a library with no bowl gives a bowl a poor fit): how well either
+    // explains the cloud is its quality as a baseline, reported, not a failed alignment.
+    let baseline = matches!(
+        mesh,
+        ObjectMesh::PoissonFromView | ObjectMesh::NearestInLibrary { .. }
+    );
+    if fitness < MIN_FITNESS && !baseline {
         return Err(fail(
             "compiler::alignment_failed",
             format!(
@@ -770,4 +822,21 @@ fn relative(from_dir: &Path, path: &Path) -> String {
         }
         _ => path.display().to_string(),
     }
+}
+
+/// The bounding-box diagonal of a point set (0 when empty).
+fn diagonal(points: &[[f64; 3]]) -> f64 {
+    if points.is_empty() {
+        return 0.0;
+    }
+    let (lo, hi) = points.iter().fold(
+        ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+        |(lo, hi), p| {
+            (
+                [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
+                [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
+            )
+        },
+    );
+    ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt()
 }
