@@ -236,6 +236,10 @@ impl Scene {
                 friction: body.friction as f32,
             });
         }
+        let gravity = vec3_from_f64(sim.gravity);
+        if let Some(model) = &object {
+            world_from_object = clear_of_background(model, &background, world_from_object, gravity);
+        }
         let gripper = GripperModel::load(&sim.gripper, &config.base_dir)?;
         let mut integration = IntegrationParameters {
             dt: sim.physics_dt as f32,
@@ -261,9 +265,58 @@ impl Scene {
             part,
             link_surface,
             integration,
-            gravity: vec3_from_f64(sim.gravity),
+            gravity,
         }))
     }
+}
+
+/// At most this far (metres) is an object lifted out of the background.
+pub const MAX_LIFT: f32 = 0.03;
+
+/// `world_from_object` raised against gravity by the least height (to 0.1 mm, at most
+/// [`MAX_LIFT`]) at which none of the object's convex pieces overlaps a background shape.
+///
+/// A fitted mesh that is a few percent too large (an image-to-3D model's size or proportion
+/// error, which ICP against a partial view cannot see) has its unseen bottom below the table:
+/// measured, the `typical` stand-ins 5–11 % large sank 4–8 mm into their support, and the
+/// solver's push-out made every episode start with the object jumping. The real system places
+/// the object on its support the same way. An overlap that lifting by [`MAX_LIFT`] does not
+/// clear (the object embedded sideways in a wall) is left as it is; the pose is unchanged when
+/// nothing overlaps.
+pub fn clear_of_background(
+    object: &ObjectModel,
+    background: &[BackgroundModel],
+    world_from_object: Pose,
+    gravity: Vector,
+) -> Pose {
+    let up = if gravity.length() > 1e-6 {
+        -gravity.normalize()
+    } else {
+        Vector::Z
+    };
+    let lifted = |height: f32| Pose::from_translation(up * height) * world_from_object;
+    let overlaps = |height: f32| {
+        let pose = lifted(height);
+        object.pieces.iter().any(|(piece, _)| {
+            background.iter().any(|b| {
+                rapier3d::parry::query::intersection_test(&pose, piece.as_ref(), &b.world_from_shape, b.shape.as_ref())
+                    .is_ok_and(|hit| hit.intersecting)
+            })
+        })
+    };
+    if !overlaps(0.0) || overlaps(MAX_LIFT) {
+        return world_from_object;
+    }
+    let (mut low, mut high) = (0.0f32, MAX_LIFT);
+    while high - low > 1e-4 {
+        let middle = 0.5 * (low + high);
+        if overlaps(middle) {
+            low = middle;
+        } else {
+            high = middle;
+        }
+    }
+    lifted(high)
 }
 
 impl Scene {
@@ -392,5 +445,64 @@ impl World {
         handle
             .and_then(|h| self.physics.bodies.get(h))
             .map_or(Vector::ZERO, |b| b.center_of_mass())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cube_object(half: f32) -> ObjectModel {
+        ObjectModel {
+            pieces: vec![(SharedShape::cuboid(half, half, half), 1.0)],
+            friction: 0.5,
+            restitution: 0.0,
+        }
+    }
+
+    /// A table top at z = 0 (a 2 cm slab) and a wall whose face is at x = 0.2.
+    fn table_and_wall() -> Vec<BackgroundModel> {
+        vec![
+            BackgroundModel {
+                shape: SharedShape::cuboid(0.5, 0.5, 0.01),
+                world_from_shape: Pose::from_translation(Vector::new(0.0, 0.0, -0.01)),
+                friction: 0.5,
+            },
+            BackgroundModel {
+                shape: SharedShape::cuboid(0.05, 0.5, 0.3),
+                world_from_shape: Pose::from_translation(Vector::new(0.25, 0.0, 0.3)),
+                friction: 0.5,
+            },
+        ]
+    }
+
+    const GRAVITY: Vector = Vector::new(0.0, 0.0, -9.81);
+
+    #[test]
+    fn an_object_sunk_into_its_support_is_lifted_onto_it() {
+        let object = cube_object(0.03);
+        // 6 mm into the table.
+        let sunk = Pose::from_translation(Vector::new(0.0, 0.0, 0.024));
+        let placed = clear_of_background(&object, &table_and_wall(), sunk, GRAVITY);
+        let bottom = placed.translation.z - 0.03;
+        assert!((0.0..=2e-4).contains(&bottom), "bottom at {bottom}");
+        assert_eq!(placed.translation.x, 0.0);
+        assert_eq!(placed.translation.y, 0.0);
+    }
+
+    #[test]
+    fn a_clear_or_walled_in_object_is_left_where_it_is() {
+        let object = cube_object(0.03);
+        let above = Pose::from_translation(Vector::new(0.0, 0.0, 0.05));
+        assert_eq!(
+            clear_of_background(&object, &table_and_wall(), above, GRAVITY),
+            above
+        );
+        // 1 cm into the wall: lifting cannot clear it, so nothing moves.
+        let in_wall = Pose::from_translation(Vector::new(0.18, 0.0, 0.1));
+        assert_eq!(
+            clear_of_background(&object, &table_and_wall(), in_wall, GRAVITY),
+            in_wall
+        );
     }
 }
