@@ -299,8 +299,13 @@ pub fn clear_of_background(
         let pose = lifted(height);
         object.pieces.iter().any(|(piece, _)| {
             background.iter().any(|b| {
-                rapier3d::parry::query::intersection_test(&pose, piece.as_ref(), &b.world_from_shape, b.shape.as_ref())
-                    .is_ok_and(|hit| hit.intersecting)
+                rapier3d::parry::query::intersection_test(
+                    &pose,
+                    piece.as_ref(),
+                    &b.world_from_shape,
+                    b.shape.as_ref(),
+                )
+                .is_ok_and(|hit| hit.intersecting)
             })
         })
     };
