@@ -111,10 +111,10 @@ the table below assumes), and the same model moves by 0.03–0.1 between protoco
 test sets (GSO, OmniObject3D) are household objects of every shape, and TripoSR's and SPAR3D's
 drop simple boxes and cylinders.
 
-**Where `typical` stands** (table below): Chamfer 0.045–0.079 and F-score 0.72–0.91 in
+**Where `typical` stands** (table below): Chamfer 0.043–0.079 and F-score 0.72–0.91 in
 [-1, 1]³. That is below the published Chamfer range as we compute it (the mean of the two
-directions; evaluations that add the two directions, as many do, would read 0.09–0.16, inside
-it for six of seven) and milder than the published F-score for all seven tasks (the can, at
+directions; evaluations that add the two directions, as many do, would read 0.086–0.158,
+inside it for five of seven: not the bowl and the tea bottle) and milder than the published F-score for all seven tasks (the can, at
 0.73, and the microwave, at 0.72, come nearest). `hard` reaches the published range for the can
 (0.121 / 0.44) and the microwave (0.105 / 0.58). Why not further: the stand-in keeps the seen
 side exact (the issue's rule, and what a metric fit needs), while the published models also err
