@@ -119,12 +119,54 @@ pub fn convex_decomposition(
         hulls.extend(Hull::of_points(&points));
     }
     merge_down_to(&mut hulls, max_hulls as usize);
+    let hulls: Vec<Hull> = hulls.into_iter().map(with_few_vertices).collect();
     if hulls.is_empty() {
         return Err(DecomposeError::Failed {
             reason: "the mesh is flat or degenerate: it has no convex hull with volume".into(),
         });
     }
     Ok(hulls.into_iter().map(|h| h.into_convex_hull()).collect())
+}
+
+/// At most this many vertices per hull. Contact between convex polyhedra costs in proportion
+/// to their vertices: the hulls of a dense 20k-triangle mesh (an image-to-3D output) had
+/// 2,300–2,900 vertices in all where the 2k-triangle reference's had about 500, and training
+/// iterations ran 2.5–6× slower (slide_bowl 2.2 s against 0.9 s).
+pub const MAX_HULL_VERTICES: usize = 64;
+
+/// The hull of [`MAX_HULL_VERTICES`] of its vertices picked by farthest-point sampling (from
+/// the one farthest from the centroid; deterministic), so the shape keeps its extremes; the hull
+/// as it was when it has few enough vertices or the smaller one is degenerate.
+fn with_few_vertices(hull: Hull) -> Hull {
+    if hull.vertices.len() <= MAX_HULL_VERTICES {
+        return hull;
+    }
+    let n = hull.vertices.len() as f32;
+    let centroid = hull.vertices.iter().fold(Vector::ZERO, |c, v| c + *v / n);
+    let distance_to = |a: Vector, b: Vector| (a - b).length_squared();
+    let first = (0..hull.vertices.len())
+        .max_by(|&a, &b| {
+            distance_to(hull.vertices[a], centroid)
+                .total_cmp(&distance_to(hull.vertices[b], centroid))
+        })
+        .unwrap_or(0);
+    let mut nearest: Vec<f32> = hull
+        .vertices
+        .iter()
+        .map(|v| distance_to(*v, hull.vertices[first]))
+        .collect();
+    let mut picked = vec![hull.vertices[first]];
+    while picked.len() < MAX_HULL_VERTICES {
+        let next = (0..nearest.len())
+            .max_by(|&a, &b| nearest[a].total_cmp(&nearest[b]))
+            .unwrap_or(0);
+        let point = hull.vertices[next];
+        picked.push(point);
+        for (d, v) in nearest.iter_mut().zip(&hull.vertices) {
+            *d = d.min(distance_to(*v, point));
+        }
+    }
+    Hull::of_points(&picked).unwrap_or(hull)
 }
 
 fn to_vector(v: [f64; 3]) -> Vector {
@@ -347,6 +389,31 @@ fn parse_hulls(text: &str) -> Result<Vec<ConvexHull>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_dense_hull_keeps_few_vertices_and_nearly_all_its_volume() {
+        // 600 points on a sphere of radius 5 cm (a Fibonacci lattice): a 600-vertex hull.
+        let count = 600;
+        let points: Vec<Vector> = (0..count)
+            .map(|i| {
+                let z = 1.0 - 2.0 * (i as f32 + 0.5) / count as f32;
+                let r = (1.0 - z * z).sqrt();
+                let angle = i as f32 * 2.399_963;
+                Vector::new(r * angle.cos(), r * angle.sin(), z) * 0.05
+            })
+            .collect();
+        let dense = Hull::of_points(&points).expect("a hull");
+        assert!(dense.vertices.len() > 500, "{}", dense.vertices.len());
+        let volume = dense.volume;
+        let small = with_few_vertices(dense);
+        assert!(
+            small.vertices.len() <= MAX_HULL_VERTICES,
+            "{}",
+            small.vertices.len()
+        );
+        assert!(small.volume > 0.85 * volume, "{} of {volume}", small.volume);
+        assert!(small.volume <= volume * 1.000_1);
+    }
 
     /// A closed axis-aligned box, outward-wound.
     fn box_mesh(lo: [f64; 3], hi: [f64; 3]) -> TriMesh {

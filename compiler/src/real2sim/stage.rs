@@ -25,7 +25,7 @@ use crate::math::{clean_zero, wxyz};
 use crate::plan::{ObjectAssets, ObjectMesh, Plan, Pose, ViewConfig};
 
 /// Bumped when the stage's outputs change for the same inputs (invalidates every cache).
-pub const STAGE_VERSION: u32 = 5;
+pub const STAGE_VERSION: u32 = 6;
 /// How many of the library meshes nearest by the view's shape ACDC-NN fits before it keeps the
 /// best-fitting one.
 const RETRIEVAL_CANDIDATES: usize = 3;
