@@ -278,8 +278,9 @@ pub const MAX_LIFT: f32 = 0.03;
 ///
 /// A fitted mesh that is a few percent too large (an image-to-3D model's size or proportion
 /// error, which ICP against a partial view cannot see) has its unseen bottom below the table:
-/// measured, the `typical` stand-ins 5–11 % large sank 4–8 mm into their support, and the
-/// solver's push-out made every episode start with the object jumping. The real system places
+/// the fitted `typical` stand-ins' lowest points lay 8–19 mm below the fitted reference's (book
+/// 8.4, bottle 10.4, can 10.6, bowl 12.0, tumbler 19.3 mm), and the solver's push-out made every
+/// episode start with the object jumping. The real system places
 /// the object on its support the same way. An overlap that lifting by [`MAX_LIFT`] does not
 /// clear (the object embedded sideways in a wall) is left as it is; the pose is unchanged when
 /// nothing overlaps.

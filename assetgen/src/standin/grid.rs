@@ -38,6 +38,19 @@ impl Grid {
         ]
     }
 
+    /// The flat index of the cell containing `p` (`None` outside the grid).
+    pub fn cell_containing(&self, p: Vec3) -> Option<usize> {
+        let mut at = [0usize; 3];
+        for k in 0..3 {
+            let f = ((p[k] - self.origin[k]) / self.cell).floor();
+            if !(f >= 0.0 && f < self.dims[k] as f64) {
+                return None;
+            }
+            at[k] = f as usize;
+        }
+        Some(self.index(at[0], at[1], at[2]))
+    }
+
     /// The centre of the cell with flat index `index`.
     pub fn centre_of(&self, index: usize) -> Vec3 {
         let i = index % self.dims[0];

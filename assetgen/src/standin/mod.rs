@@ -44,7 +44,8 @@ use view::{PlaneScore, Seen, View, symmetry_planes};
 pub enum Severity {
     /// The earlier stand-in: the true mesh with a smooth 1.5 % ripple (no view, no completion).
     Mild,
-    /// Matched to published single-image image-to-3D errors (tasks/assets/README.md).
+    /// Tuned toward published single-image image-to-3D errors as far as the partial-view ICP
+    /// holds its scale; milder than them on F-score (tasks/assets/README.md says where).
     Typical,
     /// About twice typical's proportion, smoothing and noise errors.
     Hard,
@@ -457,15 +458,7 @@ impl Hull {
 
 /// The stand-in's occupancy at a point (false outside the grid).
 fn grid_value(grid: &Grid, values: &[bool], p: Vec3) -> bool {
-    let mut at = [0usize; 3];
-    for k in 0..3 {
-        let f = ((p[k] - grid.origin[k]) / grid.cell).floor();
-        if f < 0.0 || f >= grid.dims[k] as f64 {
-            return false;
-        }
-        at[k] = f as usize;
-    }
-    values[grid.index(at[0], at[1], at[2])]
+    grid.cell_containing(p).is_some_and(|n| values[n])
 }
 
 /// How deep behind its seen surface the unseen part may reach: the seen part's largest extent
@@ -511,11 +504,8 @@ fn proportion_axes(view: &View) -> [Vec3; 3] {
 /// The distance is 1-Lipschitz, so the weight's gradient stays below 1.5 / ramp.
 fn unseen_weight(grid: &Grid, seen: &[Vec3], largest: f64) -> Vec<f64> {
     let mut marked = vec![false; grid.cell_count()];
-    for p in seen {
-        let at = [0, 1, 2].map(|k| ((p[k] - grid.origin[k]) / grid.cell).floor());
-        if (0..3).all(|k| at[k] >= 0.0 && at[k] < grid.dims[k] as f64) {
-            marked[grid.index(at[0] as usize, at[1] as usize, at[2] as usize)] = true;
-        }
+    for n in seen.iter().filter_map(|&p| grid.cell_containing(p)) {
+        marked[n] = true;
     }
     let ramp = UNSEEN_RAMP * largest;
     grid.distance_to(&marked)

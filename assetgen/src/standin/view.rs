@@ -329,18 +329,7 @@ pub fn symmetry_planes(view: &View, seen: &[Vec3]) -> Vec<PlaneScore> {
         }
     }
     coarse.sort_by(|a, b| cost(a).total_cmp(&cost(b)));
-    let mut seeds: Vec<PlaneScore> = Vec::new();
-    for s in coarse {
-        if !seeds
-            .iter()
-            .any(|k| same_plane(&k.plane, &s.plane, 10.0, 6.0 * view.tolerance))
-        {
-            seeds.push(s);
-        }
-        if seeds.len() == SEEDS {
-            break;
-        }
-    }
+    let seeds = first_distinct(coarse, 10.0, 6.0 * view.tolerance, SEEDS);
     let mut refined: Vec<PlaneScore> = seeds
         .into_iter()
         .map(|s| refine(view, &points, s))
@@ -351,15 +340,26 @@ pub fn symmetry_planes(view: &View, seen: &[Vec3]) -> Vec<PlaneScore> {
             .total_cmp(&a.matched)
             .then(a.violated.total_cmp(&b.violated))
     });
+    first_distinct(refined, 8.0, 3.0 * view.tolerance, MAX_PLANES)
+}
+
+/// The first `limit` of `ranked` (best first) that are not the same plane as an earlier kept one
+/// (normals within `degrees`, offsets within `offset`).
+fn first_distinct(
+    ranked: Vec<PlaneScore>,
+    degrees: f64,
+    offset: f64,
+    limit: usize,
+) -> Vec<PlaneScore> {
     let mut kept: Vec<PlaneScore> = Vec::new();
-    for s in refined {
+    for s in ranked {
         if !kept
             .iter()
-            .any(|k| same_plane(&k.plane, &s.plane, 8.0, 3.0 * view.tolerance))
+            .any(|k| same_plane(&k.plane, &s.plane, degrees, offset))
         {
             kept.push(s);
         }
-        if kept.len() == MAX_PLANES {
+        if kept.len() == limit {
             break;
         }
     }

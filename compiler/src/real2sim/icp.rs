@@ -129,8 +129,10 @@ pub fn align(
 /// camera-facing surface would lie in space the depth image saw through
 /// ([`Alignment::free_space_violation`]). A partial view constrains the scale weakly: a
 /// larger mesh whose flatter side matches the cloud fits it as well, but juts out past the
-/// silhouette in front of the background the camera saw (measured: a bottle in a shelf, fitted
-/// +31 to +47 % large from a stand-in with an invented back, +2 % with this ranking).
+/// silhouette in front of the background the camera saw (measured by the test
+/// `generated_meshes_align_to_the_task_views`: the `typical` stand-in of the bottle in the
+/// shelf, whose back is invented, fits +53 % large from the cloud alone, −1.4 % with this
+/// ranking).
 pub fn align_in_view(
     mesh: &TriMesh,
     cloud: &PointCloud,
@@ -151,8 +153,7 @@ pub fn align_in_view(
     if samples.len() < MIN_PAIRS {
         return Err(AlignError::EmptyMesh);
     }
-    let mut problem = Problem::new(mesh, &samples, cloud, camera_position, options);
-    problem.observed = observed;
+    let problem = Problem::new(mesh, &samples, cloud, camera_position, observed, options);
     let shuffled = shuffled(&cloud.points, options.seed);
     let coarse_points = &shuffled[..shuffled.len().min(COARSE_CLOUD_POINTS)];
     let refine_points = &shuffled[..shuffled.len().min(REFINE_CLOUD_POINTS)];
@@ -261,6 +262,7 @@ impl<'a> Problem<'a> {
         samples: &'a [SurfacePoint],
         cloud: &PointCloud,
         camera: [f64; 3],
+        observed: Option<&'a ObservedDepth>,
         options: &AlignOptions,
     ) -> Problem<'a> {
         let (cloud_centroid, cloud_extent) = centroid_and_extent(cloud);
@@ -293,7 +295,7 @@ impl<'a> Problem<'a> {
             reject_floor: options
                 .inlier_distance
                 .max(REJECT_FLOOR_FRACTION * cloud_extent),
-            observed: None,
+            observed,
         }
     }
 

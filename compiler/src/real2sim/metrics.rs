@@ -105,14 +105,26 @@ pub fn f_score(predicted: &TriMesh, truth: &TriMesh, threshold: f64) -> (f64, f6
 
 /// Length of the bounding-box diagonal.
 pub fn bbox_diagonal(mesh: &TriMesh) -> f64 {
-    let (min, max) = bbox(mesh);
-    ((max[0] - min[0]).powi(2) + (max[1] - min[1]).powi(2) + (max[2] - min[2]).powi(2)).sqrt()
+    points_diagonal(&mesh.vertices)
 }
 
 pub fn bbox(mesh: &TriMesh) -> ([f64; 3], [f64; 3]) {
+    points_bbox(&mesh.vertices)
+}
+
+/// Length of the bounding-box diagonal of a point set (0 when it is empty).
+pub fn points_diagonal(points: &[[f64; 3]]) -> f64 {
+    if points.is_empty() {
+        return 0.0;
+    }
+    let (min, max) = points_bbox(points);
+    ((max[0] - min[0]).powi(2) + (max[1] - min[1]).powi(2) + (max[2] - min[2]).powi(2)).sqrt()
+}
+
+pub fn points_bbox(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
     let mut min = [f64::INFINITY; 3];
     let mut max = [f64::NEG_INFINITY; 3];
-    for v in &mesh.vertices {
+    for v in points {
         for i in 0..3 {
             min[i] = min[i].min(v[i]);
             max[i] = max[i].max(v[i]);

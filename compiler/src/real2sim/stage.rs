@@ -15,7 +15,7 @@ use super::decompose::{convex_decomposition, write_hulls};
 use super::generator::{ENV_VAR as GENERATOR_ENV_VAR, GeneratorError, find_setting, generate};
 use super::icp::{AlignOptions, align_in_view};
 use super::library::{load_library, rank_by_similarity, same_object};
-use super::metrics::{bbox, bbox_diagonal, chamfer, fit_quality};
+use super::metrics::{bbox_diagonal, chamfer, fit_quality, points_bbox, points_diagonal};
 use super::poisson::{PoissonOptions, poisson_mesh};
 use super::render::render_report;
 use super::transform::Similarity;
@@ -563,7 +563,8 @@ fn fit_source(
             // Retrieval then registration: the nearest few by the view's shape are each fitted,
             // and the one that explains the view best is kept (a lone nearest mesh that cannot
             // fit the view, e.g. a tray for a bowl, would fail the fitness gate).
-            let mut chosen = None;
+            let cloud_diagonal = points_diagonal(&cloud.points);
+            let mut fits = Vec::new();
             let mut last_error = None;
             for (index, _) in ranking.iter().take(RETRIEVAL_CANDIDATES) {
                 let Some(candidate) = meshes.get(*index) else {
@@ -574,25 +575,25 @@ fn fit_source(
                     Ok(fit) => {
                         // A fit far larger than anything the view shows (a small disc blown
                         // up under the table to take the bowl's cloud) ranks last.
-                        let fitted = fit.world_from_mesh.scale * diagonal(&clean.vertices);
-                        let plausible =
-                            fitted <= MAX_RETRIEVED_SIZE_RATIO * diagonal(&cloud.points);
+                        let fitted = fit.world_from_mesh.scale * points_diagonal(&clean.vertices);
+                        let plausible = fitted <= MAX_RETRIEVED_SIZE_RATIO * cloud_diagonal;
                         let key = fit.fitness
                             - fit.free_space_violation
                             - if plausible { 0.0 } else { 1.0 };
-                        let better = chosen.as_ref().is_none_or(
-                            |(best_key, best_rmse, ..): &(f64, f64, _, _, _, _)| {
-                                key > *best_key || (key == *best_key && fit.rmse < *best_rmse)
-                            },
-                        );
-                        if better {
-                            chosen = Some((key, fit.rmse, candidate, clean, report, fit));
-                        }
+                        fits.push((key, candidate, clean, report, fit));
                     }
                     Err(e) => last_error = Some((candidate.name.clone(), e)),
                 }
             }
-            let Some((_, _, best, clean, report, fit)) = chosen else {
+            // The highest key, then the lowest rmse; the nearer candidate on a tie.
+            let best_fit = fits.into_iter().reduce(|a, b| {
+                if b.0 > a.0 || (b.0 == a.0 && b.4.rmse < a.4.rmse) {
+                    b
+                } else {
+                    a
+                }
+            });
+            let Some((_, best, clean, report, fit)) = best_fit else {
                 let why = last_error
                     .map(|(name, e)| format!(" (`{name}`: {e})"))
                     .unwrap_or_default();
@@ -618,10 +619,7 @@ fn fit_source(
         .iter()
         .map(|v| v.map(|c| c * world_from_mesh.scale))
         .collect();
-    let (min, max) = bbox(&TriMesh {
-        vertices: scaled.clone(),
-        triangles: Vec::new(),
-    });
+    let (min, max) = points_bbox(&scaled);
     let centre = [0, 1, 2].map(|i| 0.5 * (min[i] + max[i]));
     let metric = TriMesh {
         vertices: scaled
@@ -822,21 +820,4 @@ fn relative(from_dir: &Path, path: &Path) -> String {
         }
         _ => path.display().to_string(),
     }
-}
-
-/// The bounding-box diagonal of a point set (0 when empty).
-fn diagonal(points: &[[f64; 3]]) -> f64 {
-    if points.is_empty() {
-        return 0.0;
-    }
-    let (lo, hi) = points.iter().fold(
-        ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
-        |(lo, hi), p| {
-            (
-                [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
-                [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
-            )
-        },
-    );
-    ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt()
 }
