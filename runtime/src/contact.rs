@@ -13,7 +13,9 @@
 //!
 //! A candidate is valid when the gripper at it (open or closed as its type needs) keeps the
 //! runtime's teleport margin to the object and the background, and its tool centre point is in
-//! the workspace: exactly the test a teleport makes, so a valid candidate always teleports.
+//! the workspace: exactly the test a teleport makes, so a valid candidate always teleports. In the
+//! transfer evaluation ([`crate::transfer`]) the surface and the object tested against are the
+//! trained mesh at its tracked pose, and the real object may refuse the teleport.
 
 use rapier3d::math::{Pose, Rotation, Vector};
 use rapier3d::parry::query::{Ray, RayCast};
@@ -93,7 +95,7 @@ pub struct ContactSampler {
 impl ContactSampler {
     pub fn new(context: &EnvContext) -> ContactSampler {
         let scene = &context.scene;
-        let surface = scene.part_surface();
+        let surface = context.perceived_surface();
         let normals = surface
             .triangles
             .iter()
@@ -165,7 +167,7 @@ impl ContactSampler {
         if kinds.is_empty() || self.is_empty() {
             return sampled;
         }
-        let world_from_object = env.world.part_pose(&context.scene);
+        let world_from_object = env.perceived_part_pose(context);
         for _ in 0..count {
             sampled.drawn += 1;
             let kind = kinds[(rng.next_u64() % kinds.len() as u64) as usize];
@@ -403,8 +405,7 @@ fn gripper_collides(
     } else {
         gripper.closed_value()
     };
-    env.first_obstacle_near(context, world_from_palm, q)
-        .is_some()
+    env.contact_blocked(context, world_from_palm, q)
 }
 
 fn in_workspace(context: &EnvContext, p: Vector) -> bool {

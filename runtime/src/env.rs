@@ -12,6 +12,7 @@ use crate::gripper::GripperCommand;
 use crate::math::{SplitMix64, clamp_norm, pose_from_plan, pose_is_finite, rotation_from_rotvec};
 use crate::reward::{FlowPoints, Progress, is_success};
 use crate::state::{State, StateLayout, StateValues};
+use crate::transfer::{FINAL_SETTLE_S, Judge, Perception, TRACKER_STREAM};
 use crate::world::{ColliderRole, EnvConfig, Scene, World};
 
 /// Physics steps the object is left to settle after its drop, before the episode starts.
@@ -43,12 +44,19 @@ impl Action {
     }
 }
 
-/// What every env of a vector env shares: the scene, the state layout, the flow points.
+/// What every env of a vector env shares: the scene, the state layout, the flow points, and
+/// how the policy perceives the object and when success is judged.
 #[derive(Debug, Clone)]
 pub struct EnvContext {
+    /// The physics: in the transfer evaluation, the real-object stand-in's.
     pub scene: Arc<Scene>,
     pub layout: StateLayout,
+    /// On the physical object's surface: the reward and the success criteria's mean flow.
     pub flow: FlowPoints,
+    /// `Some` in the transfer evaluation: the policy perceives the object through the mesh it
+    /// trained on at its tracked pose. `None`: it perceives the simulated object itself.
+    pub perception: Option<Perception>,
+    pub judge: Judge,
 }
 
 impl EnvContext {
@@ -63,7 +71,31 @@ impl EnvContext {
             scene,
             layout,
             flow,
+            perception: None,
+            judge: Judge::AnyStep,
         })
+    }
+
+    /// The transfer evaluation's context: physics from `real` (the trained variant's training
+    /// settings with the real-object stand-in's object), perception through `perception`.
+    pub fn transfer(real: &EnvConfig, perception: Perception) -> Result<EnvContext, BuildError> {
+        let mut context = EnvContext::new(real)?;
+        context.perception = Some(perception);
+        Ok(context)
+    }
+
+    pub fn with_judge(mut self, judge: Judge) -> EnvContext {
+        self.judge = judge;
+        self
+    }
+
+    /// The surface the policy's contacts are sampled on: the trained mesh's when perceiving
+    /// through it, else the scene's part.
+    pub fn perceived_surface(&self) -> &crate::shapes::Mesh {
+        match &self.perception {
+            Some(p) => p.trained.part_surface(),
+            None => self.scene.part_surface(),
+        }
     }
 }
 
@@ -76,7 +108,13 @@ pub struct Episode {
     pub world_from_goal: Pose,
     /// Where the scene's part (the object, or the tracked link) should go: the flow's goal.
     pub world_from_part_goal: Pose,
+    /// The goal as the policy perceives it: the trained mesh's goal pose in the transfer
+    /// evaluation, else `world_from_part_goal`.
+    pub world_from_perceived_goal: Pose,
     pub initial_com_height: f32,
+    /// The tracker's noise stream and its current error (transfer evaluation only).
+    pub tracker: SplitMix64,
+    pub tracking_error: (Vector, Rotation),
 }
 
 /// How one control step of one env ended.
@@ -158,10 +196,16 @@ impl Env {
         };
         // The default home is fixed in the world, above the observed pose: above the randomised
         // one it would tell a Cartesian policy (or an open-loop sequence) where the object is.
+        // Perceived through a trained mesh, the home is the one the policy trained with: above
+        // the trained mesh's observed pose.
+        let home_base = context
+            .perception
+            .as_ref()
+            .map_or(nominal, |p| p.trained.world_from_object);
         let world_from_palm = sim.gripper.home.as_ref().map_or_else(
             || {
                 Pose::from_parts(
-                    nominal.translation + Vector::Z * HOME_HEIGHT,
+                    home_base.translation + Vector::Z * HOME_HEIGHT,
                     // Approach axis (+z of the palm) pointing down.
                     Rotation::from_rotation_x(std::f32::consts::PI),
                 )
@@ -176,10 +220,28 @@ impl Env {
         let start = world.object_pose(scene);
         let goal = &scene.config.train.goal;
         let relative = pose_from_plan(goal);
-        let world_from_goal = Pose::from_parts(
-            start.translation + relative.translation,
-            (relative.rotation * start.rotation).normalize(),
-        );
+        let goal_of = |start: Pose| {
+            Pose::from_parts(
+                start.translation + relative.translation,
+                (relative.rotation * start.rotation).normalize(),
+            )
+        };
+        // Perceived through the trained mesh, the goal is the trained mesh's: the task's
+        // relative goal applied to its (exact) tracked start, as in the world it trained in; the
+        // real object's goal is that same placement of the real object.
+        let (world_from_goal, world_from_perceived_goal) = match &context.perception {
+            Some(p) => {
+                let perceived = goal_of(start * p.real_from_trained);
+                (perceived * p.real_from_trained.inverse(), perceived)
+            }
+            None => (goal_of(start), goal_of(start)),
+        };
+        let mut tracker = SplitMix64::for_stream(rng.state(), TRACKER_STREAM);
+        let tracking_error = match &context.perception {
+            Some(p) => p.noise.draw(&mut tracker),
+            None => (Vector::ZERO, Rotation::IDENTITY),
+        };
+        let world_from_part_goal = world.part_goal(scene, world_from_goal);
         let episode = Episode {
             rng: *rng,
             steps: 0,
@@ -188,8 +250,15 @@ impl Env {
                 finger_target: open,
             },
             world_from_goal,
-            world_from_part_goal: world.part_goal(scene, world_from_goal),
+            world_from_part_goal,
+            world_from_perceived_goal: if context.perception.is_some() {
+                world_from_perceived_goal
+            } else {
+                world_from_part_goal
+            },
             initial_com_height: world.object_com(scene).z,
+            tracker,
+            tracking_error,
         };
         (world, episode)
     }
@@ -244,7 +313,47 @@ impl Env {
             self.world.physics.step();
         }
         self.episode.steps += 1;
+        if let Judge::AtEnd { horizon } = context.judge
+            && self.episode.steps >= horizon
+        {
+            self.settle(context);
+        }
+        if let Some(p) = &context.perception {
+            self.episode.tracking_error = p.noise.draw(&mut self.episode.tracker);
+        }
         self.outcome(context)
+    }
+
+    /// [`FINAL_SETTLE_S`] of physics with the palm held where it is and the fingers as
+    /// commanded: the world comes to rest before an end-of-episode judgement.
+    fn settle(&mut self, context: &EnvContext) {
+        let scene = &context.scene;
+        let dt = scene.config.sim.physics_dt;
+        let steps = (FINAL_SETTLE_S / dt.max(1e-6)).ceil() as u32;
+        let palm = self.world.gripper.palm;
+        for _ in 0..steps {
+            if let Some(body) = self.world.physics.bodies.get_mut(palm) {
+                let here = *body.position();
+                body.set_next_kinematic_position(here);
+            }
+            scene.gripper.advance_fingers(
+                &mut self.world.physics,
+                &self.world.gripper,
+                &mut self.episode.command,
+                dt as f32,
+            );
+            self.world.physics.step();
+        }
+    }
+
+    /// The part's pose as the policy perceives it: the trained mesh's tracked pose in the
+    /// transfer evaluation, else the simulated part's own pose.
+    pub fn perceived_part_pose(&self, context: &EnvContext) -> Pose {
+        let pose = self.world.part_pose(&context.scene);
+        match &context.perception {
+            Some(p) => p.tracked(pose, self.episode.tracking_error),
+            None => pose,
+        }
     }
 
     fn outcome(&self, context: &EnvContext) -> StepOutcome {
@@ -273,10 +382,17 @@ impl Env {
         if contact_scale > 0.0 {
             outcome.reward -= contact_scale * self.tcp_to_object_distance(context);
         }
-        outcome.success =
-            !outcome.left_workspace && is_success(&scene.config.train.success, &progress);
-        let limit = scene.config.train.episode_steps;
+        let limit = match context.judge {
+            Judge::AnyStep => scene.config.train.episode_steps,
+            Judge::AtEnd { horizon } => horizon,
+        };
         outcome.truncated = limit > 0 && self.episode.steps >= limit;
+        let judged = match context.judge {
+            Judge::AnyStep => true,
+            Judge::AtEnd { .. } => outcome.truncated,
+        };
+        outcome.success =
+            judged && !outcome.left_workspace && is_success(&scene.config.train.success, &progress);
         outcome
     }
 
@@ -303,9 +419,12 @@ impl Env {
     /// T_goal·q − T_obj·q (a translation, world frame), and the rotation from the object's
     /// orientation to the goal's as an axis-angle vector (world frame).
     pub fn goal_flow_vector(&self, context: &EnvContext) -> (Vector, Vector) {
-        let world_from_object = self.world.part_pose(&context.scene);
-        let goal = self.episode.world_from_part_goal;
-        let q = context.flow.centroid;
+        let world_from_object = self.perceived_part_pose(context);
+        let goal = self.episode.world_from_perceived_goal;
+        let q = match &context.perception {
+            Some(p) => p.trained_centroid,
+            None => context.flow.centroid,
+        };
         let translation = goal.transform_point(q) - world_from_object.transform_point(q);
         let rotation = (goal.rotation * world_from_object.rotation.inverse()).normalize();
         (translation, rotation.to_scaled_axis())
@@ -349,15 +468,22 @@ impl Env {
             ),
             _ => (0.0, Pose::IDENTITY),
         };
+        let world_from_object = match &context.perception {
+            Some(p) => p.tracked(self.world.object_pose(scene), self.episode.tracking_error),
+            None => self.world.object_pose(scene),
+        };
         StateValues {
-            world_from_object: self.world.object_pose(scene),
+            world_from_object,
             left_finger: translation(self.world.gripper.fingers[0]),
             right_finger: translation(self.world.gripper.fingers[1]),
             gripper_rotation: bodies
                 .get(self.world.gripper.palm)
                 .map_or(Rotation::IDENTITY, |b| *b.rotation()),
             closed: self.episode.command.closed,
-            world_from_goal: self.episode.world_from_goal,
+            world_from_goal: match &context.perception {
+                Some(_) => self.episode.world_from_perceived_goal,
+                None => self.episode.world_from_goal,
+            },
             joint,
             world_from_tracked_link,
         }
@@ -441,6 +567,46 @@ impl Env {
             });
             near.then_some(role)
         })
+    }
+
+    /// Whether the gripper at `world_from_palm` with fingers at `q` comes within the teleport
+    /// margin of what the policy believes is there: the object and the background in its own
+    /// world; the trained mesh at its tracked pose and the background in the transfer
+    /// evaluation (the real object may still refuse the teleport).
+    pub fn contact_blocked(&self, context: &EnvContext, world_from_palm: &Pose, q: f32) -> bool {
+        let Some(perception) = &context.perception else {
+            return self
+                .first_obstacle_near(context, world_from_palm, q)
+                .is_some();
+        };
+        let shapes = context.scene.gripper.world_shapes(world_from_palm, q);
+        let near = |pose: &Pose, shape: &dyn rapier3d::parry::shape::Shape| {
+            shapes.iter().any(|(gripper_pose, gripper_shape)| {
+                query::contact(
+                    gripper_pose,
+                    gripper_shape.as_ref(),
+                    pose,
+                    shape,
+                    TELEPORT_MARGIN,
+                )
+                .map_or(true, |c| c.is_some())
+            })
+        };
+        let tracked = self.perceived_part_pose(context);
+        let trained_hit = perception
+            .trained
+            .object
+            .iter()
+            .flat_map(|o| o.pieces.iter())
+            .any(|(piece, _)| near(&tracked, piece.as_ref()));
+        trained_hit
+            || self
+                .world
+                .obstacles
+                .iter()
+                .filter(|(_, role)| *role == ColliderRole::Background)
+                .filter_map(|(handle, _)| self.world.physics.colliders.get(*handle))
+                .any(|c| near(c.position(), c.shape()))
     }
 
     pub fn snapshot(&self, context: &EnvContext) -> Snapshot {

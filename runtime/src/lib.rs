@@ -9,6 +9,7 @@
 //! - [`bench`]: simulation throughput.
 //! - [`render`]: ray-cast pictures of a scene from the task's camera.
 //! - [`scripted`]: a scripted pushing policy for smoke runs.
+//! - [`transfer`]: the real-object stand-in: physics of one mesh, perception through another.
 //!
 //! Frames and units follow the plan: z-up world, metres, seconds, kilograms, radians;
 //! quaternions in state vectors are `[w, x, y, z]`. Poses in this API are rapier's
@@ -27,6 +28,7 @@ pub mod reward;
 pub mod scripted;
 pub mod shapes;
 pub mod state;
+pub mod transfer;
 pub mod urdf;
 pub mod vec_env;
 pub mod world;

@@ -50,7 +50,16 @@ impl VecEnv {
         num_envs: usize,
         threads: Option<usize>,
     ) -> Result<VecEnv, BuildError> {
-        let context = EnvContext::new(config)?;
+        VecEnv::with_context(EnvContext::new(config)?, num_envs, threads)
+    }
+
+    /// [`VecEnv::new`] over a context built by the caller (the transfer evaluation's, or one
+    /// with another success [`Judge`](crate::transfer::Judge)).
+    pub fn with_context(
+        context: EnvContext,
+        num_envs: usize,
+        threads: Option<usize>,
+    ) -> Result<VecEnv, BuildError> {
         let pool = match threads {
             Some(n) => Some(
                 rayon::ThreadPoolBuilder::new()
@@ -82,6 +91,13 @@ impl VecEnv {
 
     pub fn num_envs(&self) -> usize {
         self.envs.len()
+    }
+
+    /// The size of this vector env's own thread pool; `None` when it runs on rayon's global one.
+    pub fn threads(&self) -> Option<usize> {
+        self.pool
+            .as_ref()
+            .map(rayon::ThreadPool::current_num_threads)
     }
 
     pub fn context(&self) -> &EnvContext {

@@ -239,6 +239,7 @@ fn a_resumed_run_repeats_the_next_update_exactly() {
         envs: Some(4),
         threads: Some(1),
         progress: false,
+        stopping: Default::default(),
     };
     let mut first = Trainer::new(&config, "zerobot", dir.path(), &options).expect("trainer");
     first.iterate().expect("iteration 1");
@@ -384,6 +385,7 @@ fn tiny_options(max_iterations: Option<u64>) -> TrainOptions {
         envs: None,
         threads: Some(1),
         progress: false,
+        stopping: Default::default(),
     }
 }
 

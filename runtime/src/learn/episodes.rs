@@ -15,7 +15,7 @@ use rapier3d::math::Vector;
 use crate::contact::{
     Candidate, Cell, ContactKind, ContactSampler, OCTREE_LEVELS, octree_candidate, stage_kinds,
 };
-use crate::env::Action;
+use crate::env::{Action, EnvContext};
 use crate::error::{BuildError, EnvError};
 use crate::learn::net::{ActorCritic, host, matrix};
 use crate::learn::normalize::RunningMeanStd;
@@ -52,7 +52,18 @@ impl Learner {
         num_envs: usize,
         threads: Option<usize>,
     ) -> Result<Learner, BuildError> {
-        let vec_env = VecEnv::new(config, num_envs, threads)?;
+        Learner::with_context(config, EnvContext::new(config)?, num_envs, threads)
+    }
+
+    /// The learner of `config`'s action space over envs of `context` (its physics may be
+    /// another variant's, as in the transfer evaluation).
+    pub fn with_context(
+        config: &EnvConfig,
+        context: EnvContext,
+        num_envs: usize,
+        threads: Option<usize>,
+    ) -> Result<Learner, BuildError> {
+        let vec_env = VecEnv::with_context(context, num_envs, threads)?;
         let space = &config.train.action_space;
         let contact_mode = space.kind == ActionKind::Contact;
         let stages: Vec<(Vec<ContactKind>, u32)> = space
@@ -72,11 +83,7 @@ impl Learner {
                     .into(),
             ));
         }
-        let episode_steps = if config.train.episode_steps > 0 {
-            config.train.episode_steps
-        } else {
-            stages.iter().map(|(_, n)| n).sum::<u32>().max(1)
-        };
+        let episode_steps = episode_horizon(config);
         Ok(Learner {
             observation_size: vec_env.context().layout.len,
             action_size: if contact_mode { 6 } else { 7 },
@@ -128,6 +135,22 @@ impl Learner {
     }
 }
 
+/// Control steps of one episode of `config`: its `episode_steps`, or (when that is 0) one pass
+/// through its stages.
+pub fn episode_horizon(config: &EnvConfig) -> u32 {
+    let space = &config.train.action_space;
+    if config.train.episode_steps > 0 {
+        config.train.episode_steps
+    } else {
+        space
+            .stages
+            .iter()
+            .map(|s| s.policy_steps.max(1))
+            .sum::<u32>()
+            .max(1)
+    }
+}
+
 /// How the policy acts in a run of episodes.
 pub struct Acting<'a> {
     /// The networks on the plain (non-autodiff) device.
@@ -166,6 +189,12 @@ pub struct Rollout {
     pub candidates_valid: usize,
     /// Contact decisions where no candidate was valid (the gripper stayed where it was).
     pub no_valid_contact: usize,
+    /// Contacts chosen, and those of them the world refused (a teleport into the object): never
+    /// in the world the policy trained in, whose candidates are filtered by the teleport's own
+    /// test; in the transfer evaluation, contacts chosen on the trained mesh that the real object
+    /// is in the way of.
+    pub contacts_chosen: usize,
+    pub contacts_refused: usize,
     pub nan_resets: usize,
     pub workspace_resets: usize,
     pub env_steps: usize,
@@ -417,6 +446,7 @@ fn teleport(
         contacts[i] = None;
         return Ok(());
     };
+    rollout.contacts_chosen += 1;
     match learner
         .vec_env
         .teleport_gripper(i, c.world_from_palm, c.kind.open())
@@ -424,6 +454,7 @@ fn teleport(
         Ok(()) => contacts[i] = Some(c.kind),
         Err(EnvError::TeleportCollides { .. }) => {
             rollout.no_valid_contact += 1;
+            rollout.contacts_refused += 1;
             contacts[i] = None;
         }
         Err(other) => return Err(other),

@@ -1,7 +1,7 @@
 //! Evaluation with the paper's protocol: argmax contacts, mean actions, `envs` × `episodes`
 //! episodes from seeds disjoint from training's, the success rate with a Wilson 95% interval.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::EnvError;
 use crate::learn::episodes::{Acting, Learner, run_episodes};
@@ -12,7 +12,7 @@ use crate::math::SplitMix64;
 /// Evaluation seeds start here (training's come from a hash of the run seed).
 pub const EVAL_SEED_BASE: u64 = 1 << 48;
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EvalResult {
     pub success_rate: f64,
     pub ci95_low: f64,
@@ -20,6 +20,11 @@ pub struct EvalResult {
     pub episodes: usize,
     pub successes: usize,
     pub mean_return: f64,
+    /// Contacts chosen, and those the world refused (see [`Rollout`](crate::learn::episodes::Rollout)).
+    #[serde(default)]
+    pub contacts_chosen: usize,
+    #[serde(default)]
+    pub contacts_refused: usize,
 }
 
 /// The Wilson score interval at 95% for `successes` of `n`.
@@ -54,13 +59,20 @@ pub fn evaluate(
     let n = learner.num_envs();
     let mut rng = SplitMix64::new(seed);
     let (mut successes, mut total, mut returns) = (0usize, 0usize, 0.0f64);
+    let (mut chosen, mut refused) = (0usize, 0usize);
     for round in 0..episodes {
         let rollout = run_episodes(learner, &eval_seeds(seed, round, n), &acting, &mut rng)?;
         successes += rollout.successes();
         total += rollout.trajectories.len();
         returns += rollout.mean_return() * rollout.trajectories.len() as f64;
+        chosen += rollout.contacts_chosen;
+        refused += rollout.contacts_refused;
     }
-    Ok(result_of(successes, total, returns))
+    Ok(EvalResult {
+        contacts_chosen: chosen,
+        contacts_refused: refused,
+        ..result_of(successes, total, returns)
+    })
 }
 
 /// The seeds of evaluation round `round` over `n` envs: disjoint from training's, and from
@@ -81,6 +93,8 @@ pub fn result_of(successes: usize, total: usize, returns: f64) -> EvalResult {
         episodes: total,
         successes,
         mean_return: returns / total.max(1) as f64,
+        contacts_chosen: 0,
+        contacts_refused: 0,
     }
 }
 

@@ -74,6 +74,20 @@ pub struct TrainOptions {
     pub threads: Option<usize>,
     /// Print a progress line per iteration on stderr.
     pub progress: bool,
+    pub stopping: Stopping,
+}
+
+/// What success rate the stopping rule reads, every [`EVAL_EVERY`] iterations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Stopping {
+    /// zerobot's: one greedy episode per training env, the last [`EVAL_WINDOW`] episodes pooled
+    /// (the evaluation's time counts in `wall_s`).
+    #[default]
+    GreedyWindow,
+    /// The paper's: the checkpoint evaluated on `envs` envs × `episodes` episodes, success
+    /// judged at the episode's end. Its time is not counted in `wall_s` (the paper's
+    /// wall-clock is training time; its evaluations ran on the side).
+    CheckpointEval { envs: usize, episodes: usize },
 }
 
 /// The PPO hyperparameters the trainer uses when the plan gives none.
@@ -117,6 +131,9 @@ pub struct TrainState {
     /// [`EVAL_WINDOW`] episodes: the success rate the stopping rule reads.
     #[serde(default)]
     pub greedy: VecDeque<bool>,
+    /// The last checkpoint evaluation's success rate under [`Stopping::CheckpointEval`].
+    #[serde(default)]
+    pub checkpoint_eval: Option<f64>,
 }
 
 /// A greedy evaluation (one episode per env, evaluation seeds) runs every this many iterations.
@@ -286,6 +303,7 @@ impl Trainer {
             last_success_rate: 0.0,
             recent: VecDeque::new(),
             greedy: VecDeque::new(),
+            checkpoint_eval: None,
         };
         Ok(Trainer {
             learner,
@@ -495,6 +513,32 @@ impl Trainer {
         Ok(self.state.greedy_success_rate().unwrap_or(0.0))
     }
 
+    /// The paper's checkpoint evaluation: `envs` × `episodes` episodes from evaluation seeds,
+    /// argmax contacts and mean actions, success judged at the episode's end; not counted in
+    /// `wall_s`. Its rate is kept for the stopping rule (and a resumed run).
+    pub fn checkpoint_evaluation(
+        &mut self,
+        envs: usize,
+        episodes: usize,
+    ) -> Result<f64, TrainError> {
+        let judge = crate::transfer::Judge::AtEnd {
+            horizon: crate::learn::episodes::episode_horizon(&self.config),
+        };
+        let context = crate::env::EnvContext::new(&self.config)?.with_judge(judge);
+        let threads = self.learner.vec_env.threads();
+        let mut learner = Learner::with_context(&self.config, context, envs.max(1), threads)?;
+        let model = self.model.valid();
+        let result = crate::learn::eval::evaluate(
+            &mut learner,
+            &model,
+            &self.state.observations,
+            episodes.max(1),
+            0xC4EC ^ self.state.iteration,
+        )?;
+        self.state.checkpoint_eval = Some(result.success_rate);
+        Ok(result.success_rate)
+    }
+
     /// Writes the checkpoint (networks, optimiser, normalisers, generator, counters) atomically.
     pub fn checkpoint(&self) -> Result<(), TrainError> {
         save_checkpoint(&self.run_dir, &self.model, &self.optimizer, &self.state)
@@ -508,10 +552,11 @@ impl Trainer {
         let mut metrics = open_metrics(&metrics_path, self.state.iteration)?;
         let threshold = self.config.train.success_threshold;
         let every = u64::from(self.config.train.checkpoint_every.max(1));
-        let mut reached = self
-            .state
-            .greedy_success_rate()
-            .is_some_and(|r| r >= threshold);
+        let stopping_rate = |state: &TrainState| match options.stopping {
+            Stopping::GreedyWindow => state.greedy_success_rate(),
+            Stopping::CheckpointEval { .. } => state.checkpoint_eval,
+        };
+        let mut reached = stopping_rate(&self.state).is_some_and(|r| r >= threshold);
         while !reached && self.state.wall_s < options.time_limit_s {
             if options
                 .max_iterations
@@ -521,7 +566,12 @@ impl Trainer {
             }
             let mut m = self.iterate()?;
             if self.state.iteration.is_multiple_of(EVAL_EVERY) {
-                m.eval_success_rate = Some(self.greedy_evaluation()?);
+                m.eval_success_rate = Some(match options.stopping {
+                    Stopping::GreedyWindow => self.greedy_evaluation()?,
+                    Stopping::CheckpointEval { envs, episodes } => {
+                        self.checkpoint_evaluation(envs, episodes)?
+                    }
+                });
                 m.wall_s = self.state.wall_s;
             }
             writeln!(metrics, "{}", m.csv()).map_err(io("write", &metrics_path))?;
@@ -530,7 +580,7 @@ impl Trainer {
             if options.progress {
                 progress_line(
                     &m,
-                    self.state.greedy_success_rate(),
+                    stopping_rate(&self.state),
                     options.time_limit_s,
                     threshold,
                 );
