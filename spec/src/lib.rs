@@ -19,6 +19,7 @@ pub mod pose;
 pub mod scene;
 pub mod schema;
 pub mod span;
+pub mod sweep;
 pub mod task;
 pub mod training;
 pub mod validate;
@@ -29,4 +30,5 @@ pub use goal::ContactType;
 
 pub use load::{MAX_TASK_FILE_BYTES, load_task};
 pub use span::{Sp, Span};
+pub use sweep::{SweepFile, load_sweep};
 pub use task::{FORMAT_VERSION, TaskFile};
