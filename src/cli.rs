@@ -87,8 +87,12 @@ pub enum Command {
         #[command(flatten)]
         path_flags: PathFlags,
     },
-    /// Print the task format's JSON Schema (draft-07).
-    Schema,
+    /// Print the task format's JSON Schema (draft-07), or with `--sweep` the sweep format's.
+    Schema {
+        /// Print the sweep file format's schema (`schema/sweep.schema.json`).
+        #[arg(long)]
+        sweep: bool,
+    },
     /// Compile a task with its assets and run its vector env: a scripted push (or random
     /// actions) for some control steps; prints episodes, successes, resets, reward, speed.
     Sim(SimArgs),
@@ -105,6 +109,11 @@ pub enum Command {
     Train(TrainArgs),
     /// Evaluate a run: argmax contacts, mean actions, success rate with a 95% interval.
     Eval(EvalArgs),
+    /// Run a sweep file's grid (tasks × variants × seeds, and its groups), resumably: compile,
+    /// train, evaluate on the trained mesh and on the real-object stand-in; DIR/results.jsonl.
+    Sweep(crate::commands::sweep::SweepArgs),
+    /// The paper's figures and a Markdown summary of a sweep's results.
+    Report(crate::commands::sweep::ReportArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -133,8 +142,12 @@ pub fn run(cli: Cli) -> ExitCode {
             json,
             path_flags,
         } => real2sim(&task, output.as_deref(), json, &path_flags),
-        Command::Schema => {
-            print!("{}", zerobot_spec::schema::task_schema_text());
+        Command::Schema { sweep } => {
+            if sweep {
+                print!("{}", zerobot_spec::sweep::sweep_schema_text());
+            } else {
+                print!("{}", zerobot_spec::schema::task_schema_text());
+            }
             ExitCode::SUCCESS
         }
         Command::Sim(args) => crate::commands::sim::sim(&args),
@@ -144,6 +157,8 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Render(args) => crate::commands::render::render(&args),
         Command::Train(args) => crate::commands::train::train(&args),
         Command::Eval(args) => crate::commands::train::eval(&args),
+        Command::Sweep(args) => crate::commands::sweep::sweep(&args),
+        Command::Report(args) => crate::commands::sweep::report(&args),
     }
 }
 
@@ -231,6 +246,34 @@ pub(crate) fn report_failure(
     }
 }
 
+/// Prints a sweep file's failure as [`report_failure`] prints a task's; returns the JSON.
+fn report_sweep_failure(
+    file: &str,
+    error: &crate::sweep::grid::SweepError,
+    format: Format,
+) -> Vec<serde_json::Value> {
+    use crate::sweep::grid::SweepError;
+    match error {
+        SweepError::Unreadable { .. } => {
+            if format == Format::Text {
+                eprintln!("error: {error}");
+            }
+            vec![serde_json::json!({
+                "file": file, "line": null, "column": null, "severity": "error",
+                "code": "cli::unreadable", "message": error.to_string(), "label": "", "help": null,
+            })]
+        }
+        SweepError::Invalid { text, diagnostics } => {
+            if format == Format::Text {
+                eprint!("{}", render_text(file, text, diagnostics, color_stderr()));
+            }
+            to_json(file, text, diagnostics)
+        }
+    }
+}
+
+/// Checks task files and sweep files (a YAML file whose top level has the key `sweep`); a sweep
+/// row shows the sweep's name and its number of cells.
 fn validate(paths: &[PathBuf], format: Format, flags: &PathFlags) -> ExitCode {
     let tasks = match collect_tasks(paths, flags) {
         Ok(tasks) => tasks,
@@ -246,6 +289,27 @@ fn validate(paths: &[PathBuf], format: Format, flags: &PathFlags) -> ExitCode {
     for (task, root) in &tasks {
         let file = task.display().to_string();
         let one = Instant::now();
+        if crate::sweep::grid::is_sweep_file(task) {
+            let row = match crate::sweep::grid::load_sweep_file(task) {
+                Ok(loaded) => (
+                    file,
+                    "ok".to_owned(),
+                    loaded.sweep.sweep.value,
+                    loaded.cells.len(),
+                    0,
+                ),
+                Err(error) => {
+                    failed += 1;
+                    let json = report_sweep_failure(&file, &error, format);
+                    let problems = json.len();
+                    all_json.extend(json);
+                    (file, "error".to_owned(), "-".to_owned(), 0, problems)
+                }
+            };
+            let elapsed_ms = one.elapsed().as_secs_f64() * 1e3;
+            rows.push((row.0, row.1, row.2, row.3, row.4, elapsed_ms));
+            continue;
+        }
         let result = compile_file(task, &options_for(root.clone(), flags, None));
         let elapsed_ms = one.elapsed().as_secs_f64() * 1e3;
         match result {

@@ -3,3 +3,4 @@
 pub mod cli;
 pub mod commands;
 pub mod report;
+pub mod sweep;

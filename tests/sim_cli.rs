@@ -199,18 +199,14 @@ fn train_writes_a_run_resumes_it_and_eval_reads_it() {
     assert_eq!(rows.len(), 2, "{rows:?}");
     assert!(rows[0].starts_with("1,") && rows[1].starts_with("2,"));
 
-    for mesh in ["trained", "reference"] {
-        let output = zerobot(&[
-            "eval",
-            run_arg,
-            "--envs",
-            "2",
-            "--episodes",
-            "1",
-            "--on-mesh",
-            mesh,
-            "--json",
-        ]);
+    for world in [
+        &[][..],
+        &["--transfer"][..],
+        &["--transfer", "--tracking-noise", "0.005,2"][..],
+    ] {
+        let mut args = vec!["eval", run_arg, "--envs", "2", "--episodes", "1", "--json"];
+        args.extend_from_slice(world);
+        let output = zerobot(&args);
         assert_success(&output);
         let result: serde_json::Value =
             serde_json::from_slice(&output.stdout).expect("one JSON object");

@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod render;
 pub mod sim;
+pub mod sweep;
 pub mod train;
 
 use std::path::{Path, PathBuf};

@@ -13,12 +13,14 @@ use zerobot_compiler::Plan;
 use zerobot_compiler::plan::Algorithm;
 use zerobot_compiler::plan::ObjectMesh;
 use zerobot_runtime::EnvConfig;
+use zerobot_runtime::env::EnvContext;
 use zerobot_runtime::learn::cem::{evaluate_sequence, load_cem_state};
-use zerobot_runtime::learn::episodes::Learner;
+use zerobot_runtime::learn::episodes::{Learner, episode_horizon};
 use zerobot_runtime::learn::eval::{EvalResult, evaluate};
 use zerobot_runtime::learn::train::{
     AnyTrainer, TrainError, TrainOptions, load_policy, write_atomic,
 };
+use zerobot_runtime::transfer::{Judge, Perception, TrackingNoise};
 
 use crate::cli::PathFlags;
 use crate::commands::prepare_with;
@@ -85,13 +87,14 @@ fn at_least_one(text: &str) -> Result<usize, String> {
     }
 }
 
+/// When `zerobot eval` judges an episode's success.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum OnMesh {
-    /// The mesh the policy was trained on.
-    Trained,
-    /// The task's reference mesh (fitted to the view like the others): train on the generated
-    /// mesh, test on the true one.
-    Reference,
+pub enum SuccessAt {
+    /// When the episode ends: after the policy's last action and a 0.5 s settle (the paper's
+    /// rule; a can rolling through the goal and back down fails).
+    End,
+    /// At any step: the episode ends at the first step in the goal (training's rule).
+    AnyStep,
 }
 
 #[derive(Debug, clap::Args)]
@@ -103,8 +106,18 @@ pub struct EvalArgs {
     /// Episodes per env.
     #[arg(long, default_value_t = 10)]
     pub episodes: usize,
-    #[arg(long, value_enum, default_value_t = OnMesh::Trained)]
-    pub on_mesh: OnMesh,
+    /// Evaluate on the real-object stand-in instead of the world the policy trained in: the
+    /// physics of the task's reference mesh at its fitted pose; the policy perceives it through
+    /// the mesh it trained on, at the pose a tracker would report (contacts sampled on that
+    /// mesh, executed on the real one).
+    #[arg(long)]
+    pub transfer: bool,
+    /// The tracker's noise in the transfer evaluation, `POSITION_M,ROTATION_DEG` (standard
+    /// deviations, drawn every control step). Default: none.
+    #[arg(long, value_parser = tracking_noise, requires = "transfer")]
+    pub tracking_noise: Option<TrackingNoise>,
+    #[arg(long, value_enum, default_value_t = SuccessAt::End)]
+    pub success_at: SuccessAt,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Print one JSON object.
@@ -112,20 +125,58 @@ pub struct EvalArgs {
     pub json: bool,
 }
 
-/// `run.json`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct RunInfo {
-    task: String,
-    variant: String,
-    seed: u64,
-    git_revision: String,
-    /// The directory of the plan the run was built from (its assets are there).
-    plan_dir: PathBuf,
-    time_limit_s: f64,
-    envs: Option<usize>,
+fn tracking_noise(text: &str) -> Result<TrackingNoise, String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let parse = |t: &str| t.parse::<f64>().ok().filter(|v| v.is_finite() && *v >= 0.0);
+    match parts.as_slice() {
+        [p, r] => match (parse(p), parse(r)) {
+            (Some(p), Some(r)) => Ok(TrackingNoise {
+                position_m: p as f32,
+                rotation_rad: r.to_radians() as f32,
+            }),
+            _ => Err(format!(
+                "`{text}`: both values must be finite numbers ≥ 0 (metres, degrees)"
+            )),
+        },
+        _ => Err(format!(
+            "`{text}` is not POSITION_M,ROTATION_DEG (for example 0.005,2)"
+        )),
+    }
 }
 
-fn git_revision() -> String {
+/// Which world an evaluation runs in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EvalWorld {
+    /// The world the policy trained in.
+    Trained,
+    /// The real-object stand-in, perceived through the trained mesh.
+    Transfer(TrackingNoise),
+}
+
+/// An evaluation of a run: where, how many episodes, which success rule.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvalSpec {
+    pub envs: usize,
+    pub episodes: usize,
+    pub world: EvalWorld,
+    pub success_at: SuccessAt,
+    pub seed: u64,
+}
+
+/// `run.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct RunInfo {
+    pub(crate) task: String,
+    pub(crate) variant: String,
+    pub(crate) seed: u64,
+    pub(crate) git_revision: String,
+    /// The directory of the plan the run was built from (its assets are there).
+    pub(crate) plan_dir: PathBuf,
+    pub(crate) time_limit_s: f64,
+    pub(crate) envs: Option<usize>,
+}
+
+pub(crate) fn git_revision() -> String {
     std::process::Command::new("git")
         .args(["rev-parse", "HEAD"])
         .output()
@@ -140,7 +191,7 @@ fn fail(message: impl std::fmt::Display) -> ExitCode {
     ExitCode::FAILURE
 }
 
-fn read_run(run_dir: &Path) -> Result<(RunInfo, Plan), String> {
+pub(crate) fn read_run(run_dir: &Path) -> Result<(RunInfo, Plan), String> {
     let info_path = run_dir.join("run.json");
     let text = std::fs::read_to_string(&info_path)
         .map_err(|e| format!("{}: {e} (is this a run directory?)", info_path.display()))?;
@@ -228,6 +279,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         envs: args.envs.or(info.envs),
         threads: None,
         progress: true,
+        stopping: Default::default(),
     };
     let made = AnyTrainer::start(&config, &info.variant, &run_dir, &options, resume);
     let mut trainer = match made {
@@ -262,13 +314,14 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         config.train.success_threshold * 100.0
     );
     if args.eval_episodes > 0 {
-        let result = match run_eval(
-            &run_dir,
-            trainer.num_envs(),
-            args.eval_episodes,
-            OnMesh::Trained,
-            0,
-        ) {
+        let spec = EvalSpec {
+            envs: trainer.num_envs(),
+            episodes: args.eval_episodes,
+            world: EvalWorld::Trained,
+            success_at: SuccessAt::End,
+            seed: 0,
+        };
+        let result = match evaluate_run(&run_dir, &spec) {
             Ok(r) => r,
             Err(e) => return fail(e),
         };
@@ -289,12 +342,19 @@ fn eval_line(r: &EvalResult) -> String {
         r.ci95_high * 100.0,
         r.episodes,
         r.mean_return
-    )
+    ) + &if r.contacts_refused > 0 {
+        format!(
+            "; {} of {} chosen contacts refused by the real object",
+            r.contacts_refused, r.contacts_chosen
+        )
+    } else {
+        String::new()
+    }
 }
 
 /// The envs of a run's variant, from the plan it ran and the assets in its build directory; when
 /// those are gone (a cleaned `build/`), says how to build them again.
-fn run_env_config(plan: &Plan, info: &RunInfo) -> Result<EnvConfig, String> {
+pub(crate) fn run_env_config(plan: &Plan, info: &RunInfo) -> Result<EnvConfig, String> {
     let config =
         EnvConfig::from_plan(plan, &info.plan_dir, &info.variant).map_err(|e| e.to_string())?;
     check_assets(&config, info)?;
@@ -320,32 +380,58 @@ fn check_assets(config: &EnvConfig, info: &RunInfo) -> Result<(), String> {
     Ok(())
 }
 
-fn run_eval(
-    run_dir: &Path,
-    envs: usize,
-    episodes: usize,
-    on_mesh: OnMesh,
-    seed: u64,
-) -> Result<EvalResult, String> {
+/// The real-object stand-in's physics for a run of `plan`: the run's own settings with the
+/// object of the plan's reference-mesh variant (the task's true mesh, fitted to the same view).
+fn real_object_config(
+    plan: &Plan,
+    trained: &EnvConfig,
+    info: &RunInfo,
+) -> Result<EnvConfig, String> {
+    let reference = plan
+        .variants
+        .iter()
+        .find(|v| {
+            matches!(v.sim.object.mesh, ObjectMesh::Reference { .. })
+                && v.sim.object.assets.is_some()
+        })
+        .ok_or_else(|| {
+            "the plan has no reference-mesh variant with assets: the transfer evaluation needs \
+             the task's `object.mesh.reference` and the oracle_mesh baseline"
+                .to_string()
+        })?;
+    let mut real = trained.clone();
+    real.sim.object = reference.sim.object.clone();
+    check_assets(&real, info)?;
+    Ok(real)
+}
+
+/// Evaluates the run in `run_dir` as `spec` says: argmax contacts, mean actions, success judged
+/// by `spec.success_at`, on the world it trained in or on the real-object stand-in.
+pub fn evaluate_run(run_dir: &Path, spec: &EvalSpec) -> Result<EvalResult, String> {
     let (info, plan) = read_run(run_dir)?;
     let trained = run_env_config(&plan, &info)?;
-    let mut config = trained.clone();
-    if on_mesh == OnMesh::Reference {
-        let reference = plan
-            .variants
-            .iter()
-            .find(|v| matches!(v.sim.object.mesh, ObjectMesh::Reference { .. }) && v.sim.object.assets.is_some())
-            .ok_or_else(|| {
-                "the plan has no reference-mesh variant with assets (the task needs `object.mesh.reference` and the oracle_mesh baseline)".to_string()
-            })?;
-        config.sim.object = reference.sim.object.clone();
-        check_assets(&config, &info)?;
+    let context = match spec.world {
+        EvalWorld::Trained => EnvContext::new(&trained),
+        EvalWorld::Transfer(noise) => {
+            let real = real_object_config(&plan, &trained, &info)?;
+            Perception::new(&real, &trained, noise).and_then(|p| EnvContext::transfer(&real, p))
+        }
     }
-    let mut learner = Learner::new(&config, envs.max(1), None).map_err(|e| e.to_string())?;
+    .map_err(|e| e.to_string())?;
+    let judge = match spec.success_at {
+        SuccessAt::End => Judge::AtEnd {
+            horizon: episode_horizon(&trained),
+        },
+        SuccessAt::AnyStep => Judge::AnyStep,
+    };
+    let mut learner =
+        Learner::with_context(&trained, context.with_judge(judge), spec.envs.max(1), None)
+            .map_err(|e| e.to_string())?;
+    let episodes = spec.episodes.max(1);
     if trained.train.algorithm == Algorithm::Cem {
         // TrajOpt-Rew: what the run learned is an open-loop sequence.
         let state = load_cem_state(run_dir).map_err(|e| e.to_string())?;
-        return evaluate_sequence(&mut learner, &state.mean, episodes.max(1), seed)
+        return evaluate_sequence(&mut learner, &state.mean, episodes, spec.seed)
             .map_err(|e| e.to_string());
     }
     let (model, state) = load_policy(
@@ -360,8 +446,8 @@ fn run_eval(
         &mut learner,
         &model,
         &state.observations,
-        episodes.max(1),
-        seed,
+        episodes,
+        spec.seed,
     )
     .map_err(|e| e.to_string())
 }
@@ -371,13 +457,18 @@ pub fn eval(args: &EvalArgs) -> ExitCode {
         eprintln!("error: --envs and --episodes must be at least 1");
         return ExitCode::from(2);
     }
-    match run_eval(
-        &args.run_dir,
-        args.envs,
-        args.episodes,
-        args.on_mesh,
-        args.seed,
-    ) {
+    let spec = EvalSpec {
+        envs: args.envs,
+        episodes: args.episodes,
+        world: if args.transfer {
+            EvalWorld::Transfer(args.tracking_noise.unwrap_or_default())
+        } else {
+            EvalWorld::Trained
+        },
+        success_at: args.success_at,
+        seed: args.seed,
+    };
+    match evaluate_run(&args.run_dir, &spec) {
         Ok(result) => {
             if args.json {
                 println!("{}", serde_json::to_string(&result).unwrap_or_default());

@@ -1,0 +1,233 @@
+//! `zerobot sweep` and `zerobot report`.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use crate::sweep::grid::Cell;
+use crate::sweep::run::{
+    LocalExecutor, SweepDirInfo, prepare_builds, run_cell, run_local, write_results,
+};
+
+#[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct SweepArgs {
+    #[command(subcommand)]
+    pub action: Option<SweepAction>,
+    /// The sweep file.
+    #[arg(required = true)]
+    pub sweep: Option<PathBuf>,
+    /// The sweep directory. Default: runs/sweeps/<sweep name>.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Runs at once (default: the sweep file's `executor.jobs`, else 1).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Threads per run (default: the sweep file's `executor.threads_per_job`, else the
+    /// machine's cores / jobs).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// List the cells and what is done, run nothing.
+    #[arg(long)]
+    pub dry_run: bool,
+}
+
+#[derive(Debug, clap::Subcommand)]
+pub enum SweepAction {
+    /// Run one cell of a sweep directory (what `zerobot sweep` starts for each cell).
+    RunOne {
+        /// The sweep directory.
+        dir: PathBuf,
+        /// The cell's id, `<group>/<task>-<variant>-s<seed>`.
+        #[arg(long)]
+        cell: String,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ReportArgs {
+    /// A sweep directory (holding results.jsonl), or a results.jsonl file.
+    pub dir: PathBuf,
+    /// Where the figures and report.md go. Default: DIR/report.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+}
+
+fn fail(message: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {message}");
+    ExitCode::FAILURE
+}
+
+fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// The sweep file's cells, or its diagnostics printed (exit 1).
+fn load(sweep: &Path) -> Result<(String, crate::sweep::grid::Executor, Vec<Cell>), ExitCode> {
+    crate::sweep::grid::load_cells(sweep).map_err(|()| ExitCode::FAILURE)
+}
+
+pub fn sweep(args: &SweepArgs) -> ExitCode {
+    if let Some(SweepAction::RunOne { dir, cell, threads }) = &args.action {
+        return run_one(dir, cell, *threads);
+    }
+    let Some(sweep) = &args.sweep else {
+        return fail("give a sweep file");
+    };
+    let (name, executor, cells) = match load(sweep) {
+        Ok(loaded) => loaded,
+        Err(code) => return code,
+    };
+    let dir = args
+        .output
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join("sweeps").join(&name));
+    let jobs = args.jobs.or(executor.jobs).unwrap_or(1).max(1);
+    let threads = args
+        .threads
+        .or(executor.threads_per_job)
+        .unwrap_or_else(|| (cores() / jobs).max(1))
+        .max(1);
+    if jobs * threads > cores() {
+        eprintln!(
+            "warning: {jobs} jobs × {threads} threads > {} cores: runs will share cores and their wall-clock times will not be comparable",
+            cores()
+        );
+    }
+    if args.dry_run {
+        for cell in &cells {
+            let done = dir.join(cell.id()).join("record.json").is_file();
+            println!("{} {}", if done { "done   " } else { "pending" }, cell.id());
+        }
+        println!("{} cells", cells.len());
+        return ExitCode::SUCCESS;
+    }
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        return fail(format!("cannot create {}: {e}", dir.display()));
+    }
+    let absolute = std::fs::canonicalize(sweep).unwrap_or_else(|_| sweep.clone());
+    let info_path = dir.join("sweep.json");
+    if let Ok(text) = std::fs::read_to_string(&info_path)
+        && let Ok(previous) = serde_json::from_str::<SweepDirInfo>(&text)
+        && previous.sweep_file != absolute
+    {
+        return fail(format!(
+            "{} runs {}, not {}: choose another -o",
+            dir.display(),
+            previous.sweep_file.display(),
+            absolute.display()
+        ));
+    }
+    let info = SweepDirInfo {
+        sweep_file: absolute,
+        name: name.clone(),
+    };
+    let text = serde_json::to_string_pretty(&info).unwrap_or_default() + "\n";
+    if let Err(e) = zerobot_runtime::learn::train::write_atomic(&info_path, text.as_bytes()) {
+        return fail(e);
+    }
+    let mut out = std::io::stdout();
+    if let Err(e) = prepare_builds(&dir, &cells, &mut out) {
+        return fail(e);
+    }
+    match run_local(
+        &dir,
+        &cells,
+        LocalExecutor {
+            jobs,
+            threads_per_job: threads,
+        },
+        &mut out,
+    ) {
+        Ok(0) => ExitCode::SUCCESS,
+        Ok(failed) => fail(format!("{failed} cell(s) failed; rerun to retry them")),
+        Err(e) => fail(e),
+    }
+}
+
+fn run_one(dir: &Path, id: &str, threads: Option<usize>) -> ExitCode {
+    let info_path = dir.join("sweep.json");
+    let info: SweepDirInfo = match std::fs::read_to_string(&info_path)
+        .map_err(|e| e.to_string())
+        .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
+    {
+        Ok(info) => info,
+        Err(e) => {
+            return fail(format!(
+                "{}: {e} (is this a sweep directory?)",
+                info_path.display()
+            ));
+        }
+    };
+    let (name, _, cells) = match load(&info.sweep_file) {
+        Ok(loaded) => loaded,
+        Err(code) => return code,
+    };
+    let Some(cell) = cells.iter().find(|c| c.id() == id) else {
+        return fail(format!("{} has no cell `{id}`", info.sweep_file.display()));
+    };
+    match run_cell(dir, cell, &name, threads) {
+        Ok(record) => {
+            println!(
+                "{}: {}",
+                cell.id(),
+                serde_json::to_string(&record).unwrap_or_default()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(e),
+    }
+}
+
+pub fn report(args: &ReportArgs) -> ExitCode {
+    let (dir, results) = if args.dir.is_file() {
+        (
+            args.dir.parent().map(Path::to_path_buf).unwrap_or_default(),
+            args.dir.clone(),
+        )
+    } else {
+        (args.dir.clone(), args.dir.join("results.jsonl"))
+    };
+    if !results.is_file() {
+        return fail(format!(
+            "{} does not exist (a sweep writes it as its runs finish)",
+            results.display()
+        ));
+    }
+    // A sweep directory's results are first brought up to date with its finished runs.
+    if let Ok(text) = std::fs::read_to_string(dir.join("sweep.json"))
+        && let Ok(info) = serde_json::from_str::<SweepDirInfo>(&text)
+        && let Ok((_, _, cells)) = crate::sweep::grid::load_cells(&info.sweep_file)
+    {
+        let _ = write_results(&dir, &cells);
+    }
+    let (records, skipped) = match crate::sweep::results::read(&results) {
+        Ok(read) => read,
+        Err(e) => return fail(format!("cannot read {}: {e}", results.display())),
+    };
+    for (line, reason) in &skipped {
+        eprintln!("warning: {}:{line}: skipped: {reason}", results.display());
+    }
+    let out = args.output.clone().unwrap_or_else(|| dir.join("report"));
+    match crate::sweep::report::write_report(&records, skipped.len(), &out) {
+        Ok(summary) => {
+            println!(
+                "{} run(s) → {} ({})",
+                records.len(),
+                out.display(),
+                summary
+                    .files
+                    .iter()
+                    .map(|f| f
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(e),
+    }
+}
