@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# The paper's three experiments, one after the other, each resumable (run this again after a kill
+# and it goes on where it stopped), then their reports into docs/results/.
+#
+#   scripts/paper_sweeps.sh [real2sim microwave action_space]
+#
+# Run it on an otherwise idle machine: the sweeps' times are wall-clock. Needs a release build
+# (`cargo build --release`).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bin=./target/release/zerobot
+names=("$@")
+[ ${#names[@]} -gt 0 ] || names=(real2sim microwave action_space)
+for name in "${names[@]}"; do
+  "$bin" sweep "sweeps/$name.yaml" -o "runs/sweeps/$name"
+  "$bin" report "runs/sweeps/$name" -o "docs/results/$name"
+done
