@@ -313,7 +313,10 @@ impl Env {
             self.world.physics.step();
         }
         self.episode.steps += 1;
-        if let Judge::AtEnd { horizon } = context.judge
+        if let Judge::AtEnd {
+            horizon,
+            settle: true,
+        } = context.judge
             && self.episode.steps >= horizon
         {
             self.settle(context);
@@ -384,7 +387,7 @@ impl Env {
         }
         let limit = match context.judge {
             Judge::AnyStep => scene.config.train.episode_steps,
-            Judge::AtEnd { horizon } => horizon,
+            Judge::AtEnd { horizon, .. } => horizon,
         };
         outcome.truncated = limit > 0 && self.episode.steps >= limit;
         let judged = match context.judge {

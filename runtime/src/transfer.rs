@@ -137,9 +137,19 @@ pub enum Judge {
     #[default]
     AnyStep,
     /// Where the paper judges it: when the episode ends, after the policy's last action (step
-    /// `horizon`) and a settle of [`FINAL_SETTLE_S`] with the gripper held still. Passing
+    /// `horizon`) and, with `settle`, [`FINAL_SETTLE_S`] with the gripper held still. Passing
     /// through the goal does not end the episode.
-    AtEnd { horizon: u32 },
+    AtEnd { horizon: u32, settle: bool },
+}
+
+impl Judge {
+    /// The evaluations' rule: at the end, after the settle.
+    pub fn at_end(horizon: u32) -> Judge {
+        Judge::AtEnd {
+            horizon,
+            settle: true,
+        }
+    }
 }
 
 /// Seconds the world is left to settle after the last action before an `AtEnd` judgement.

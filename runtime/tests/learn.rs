@@ -240,6 +240,7 @@ fn a_resumed_run_repeats_the_next_update_exactly() {
         threads: Some(1),
         progress: false,
         stopping: Default::default(),
+        episode_end: Default::default(),
     };
     let mut first = Trainer::new(&config, "zerobot", dir.path(), &options).expect("trainer");
     first.iterate().expect("iteration 1");
@@ -386,6 +387,7 @@ fn tiny_options(max_iterations: Option<u64>) -> TrainOptions {
         threads: Some(1),
         progress: false,
         stopping: Default::default(),
+        episode_end: Default::default(),
     }
 }
 

@@ -218,7 +218,7 @@ fn success_at_the_end_is_judged_after_the_last_step_and_a_settle() {
 
     let context = EnvContext::new(&config)
         .expect("scene")
-        .with_judge(Judge::AtEnd { horizon: 3 });
+        .with_judge(Judge::at_end(3));
     let mut end = VecEnv::with_context(context, 1, Some(1)).expect("envs");
     for step in 1..=3 {
         let result = end.step(&[hold]).expect("step");
@@ -236,7 +236,7 @@ fn an_episode_run_to_its_end_counts_only_final_successes() {
     let net = model(&config);
     let context = EnvContext::new(&config)
         .expect("scene")
-        .with_judge(Judge::AtEnd { horizon: 6 });
+        .with_judge(Judge::at_end(6));
     let mut learner = Learner::with_context(&config, context, 8, Some(1)).expect("learner");
     let acting = Acting {
         model: &net.0,

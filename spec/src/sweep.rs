@@ -143,14 +143,54 @@ pub struct TrackingNoiseSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ExecutorSpec {
-    /// Runs trained at once. Default 1.
+    /// Where the runs go: `local` (child processes on this machine, the default) or `slurm`
+    /// (one Slurm job array of the unfinished runs).
+    #[serde(default)]
+    pub kind: Option<Sp<ExecutorKind>>,
+    /// Runs trained at once (on Slurm: array tasks running at once, `--array=…%jobs`).
+    /// Default 1 locally, no limit on Slurm.
     #[serde(default)]
     #[schemars(range(min = 1))]
     pub jobs: Option<Sp<u32>>,
-    /// Threads each run may use. Default: the machine's cores divided by `jobs`.
+    /// Threads each run may use (on Slurm: `--cpus-per-task`). Default: the machine's cores
+    /// divided by `jobs` locally, 2 on Slurm.
     #[serde(default)]
     #[schemars(range(min = 1))]
     pub threads_per_job: Option<Sp<u32>>,
+    /// Slurm only: the partition (`--partition`).
+    #[serde(default)]
+    pub partition: Option<Sp<String>>,
+    /// Slurm only: the account (`--account`).
+    #[serde(default)]
+    pub account: Option<Sp<String>>,
+    /// Slurm only: the time limit of one array task, minutes (`--time`). Default: the run's
+    /// training budget plus 30 minutes for building, evaluating and a resumed start.
+    #[serde(default)]
+    #[schemars(range(min = 1))]
+    pub time_per_run_min: Option<Sp<u32>>,
+    /// Slurm only: more `sbatch` options, one per entry (for example `--mem=8G`).
+    #[serde(default)]
+    pub sbatch_options: Option<Sp<Vec<Sp<String>>>>,
+}
+
+/// Where a sweep's runs go.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ExecutorKind {
+    /// Child processes on this machine.
+    Local,
+    /// A Slurm job array.
+    Slurm,
+}
+
+impl ExecutorKind {
+    /// The name used in sweep files.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            ExecutorKind::Local => "local",
+            ExecutorKind::Slurm => "slurm",
+        }
+    }
 }
 
 /// A named group of cells: the top-level grid with the keys given here replaced.
@@ -589,6 +629,9 @@ pub fn check_sweep(sweep: &SweepFile) -> Vec<Diagnostic> {
     if let Some(evaluation) = &sweep.evaluation {
         check_evaluation(&mut out, evaluation);
     }
+    if let Some(executor) = &sweep.executor {
+        check_executor(&mut out, executor);
+    }
     if let Some(groups) = &sweep.groups {
         let mut seen: Vec<&Sp<String>> = Vec::new();
         for (index, group) in groups.value.iter().enumerate() {
@@ -777,6 +820,44 @@ fn check_evaluation(out: &mut Vec<Diagnostic>, evaluation: &EvaluationSpec) {
         |world| format!("`{world}` is listed twice in `evaluation.on`"),
         "list each evaluation once",
     );
+}
+
+/// Slurm's keys with a local executor are a mistake the user should hear about.
+fn check_executor(out: &mut Vec<Diagnostic>, executor: &ExecutorSpec) {
+    let kind = executor
+        .kind
+        .as_ref()
+        .map_or(ExecutorKind::Local, |k| k.value);
+    if kind == ExecutorKind::Slurm {
+        return;
+    }
+    let spans = [
+        ("partition", executor.partition.as_ref().map(|v| v.span)),
+        ("account", executor.account.as_ref().map(|v| v.span)),
+        (
+            "time_per_run_min",
+            executor.time_per_run_min.as_ref().map(|v| v.span),
+        ),
+        (
+            "sbatch_options",
+            executor.sbatch_options.as_ref().map(|v| v.span),
+        ),
+    ];
+    for (key, span) in spans {
+        if let Some(span) = span {
+            let mut diagnostic = Diagnostic::new(
+                "sweep::slurm_option_unused",
+                span,
+                format!("`executor.{key}` applies to `kind: slurm` only"),
+            )
+            .label("not used by the local executor")
+            .help("write `kind: slurm` in `executor`, or remove the key");
+            if let Some(kind) = &executor.kind {
+                diagnostic = diagnostic.related(kind.span, "the executor");
+            }
+            out.push(diagnostic);
+        }
+    }
 }
 
 fn check_stopping(out: &mut Vec<Diagnostic>, path: &str, stopping: &StoppingSpec) {

@@ -29,6 +29,17 @@ pub struct SweepArgs {
     /// List the cells and what is done, run nothing.
     #[arg(long)]
     pub dry_run: bool,
+    /// Where the runs go (default: the sweep file's `executor.kind`, else local).
+    #[arg(long, value_enum)]
+    pub executor: Option<ExecutorArg>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExecutorArg {
+    /// Child processes on this machine.
+    Local,
+    /// One Slurm job array of the unfinished cells (`sbatch --array`).
+    Slurm,
 }
 
 #[derive(Debug, clap::Subcommand)]
@@ -42,6 +53,12 @@ pub enum SweepAction {
         cell: String,
         #[arg(long)]
         threads: Option<usize>,
+    },
+    /// Done / running / pending / failed per cell (from the results, the locks and Slurm's
+    /// squeue/sacct where Slurm is there); failed cells show the end of their log.
+    Status {
+        /// The sweep directory.
+        dir: PathBuf,
     },
 }
 
@@ -69,8 +86,10 @@ fn load(sweep: &Path) -> Result<(String, crate::sweep::grid::Executor, Vec<Cell>
 }
 
 pub fn sweep(args: &SweepArgs) -> ExitCode {
-    if let Some(SweepAction::RunOne { dir, cell, threads }) = &args.action {
-        return run_one(dir, cell, *threads);
+    match &args.action {
+        Some(SweepAction::RunOne { dir, cell, threads }) => return run_one(dir, cell, *threads),
+        Some(SweepAction::Status { dir }) => return status(dir),
+        None => {}
     }
     let Some(sweep) = &args.sweep else {
         return fail("give a sweep file");
@@ -83,13 +102,17 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
         .output
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join("sweeps").join(&name));
+    let slurm = match args.executor {
+        Some(kind) => kind == ExecutorArg::Slurm,
+        None => executor.slurm,
+    };
     let jobs = args.jobs.or(executor.jobs).unwrap_or(1).max(1);
     let threads = args
         .threads
         .or(executor.threads_per_job)
-        .unwrap_or_else(|| (cores() / jobs).max(1))
+        .unwrap_or_else(|| if slurm { 2 } else { (cores() / jobs).max(1) })
         .max(1);
-    if jobs * threads > cores() {
+    if !slurm && jobs * threads > cores() {
         eprintln!(
             "warning: {jobs} jobs × {threads} threads > {} cores: runs will share cores and their wall-clock times will not be comparable",
             cores()
@@ -131,6 +154,24 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
     if let Err(e) = prepare_builds(&dir, &cells, &mut out) {
         return fail(e);
     }
+    if slurm {
+        let mut settings = executor.clone();
+        settings.jobs = args.jobs.or(executor.jobs);
+        if let Err(e) = write_results(&dir, &cells) {
+            return fail(e);
+        }
+        return match crate::sweep::slurm::submit(&dir, &name, &cells, &settings, threads, &mut out)
+        {
+            Ok(_) => {
+                println!(
+                    "follow it with `zerobot sweep status {}`; run this command again after a failure or a cancel to resubmit what is unfinished",
+                    dir.display()
+                );
+                ExitCode::SUCCESS
+            }
+            Err(e) => fail(e),
+        };
+    }
     match run_local(
         &dir,
         &cells,
@@ -169,6 +210,11 @@ fn run_one(dir: &Path, id: &str, threads: Option<usize>) -> ExitCode {
     };
     match run_cell(dir, cell, &name, threads) {
         Ok(record) => {
+            // Under Slurm no parent process collects the records: each run brings the results
+            // file up to date (an atomic rewrite from every cell's record).
+            if let Err(e) = write_results(dir, &cells) {
+                eprintln!("warning: {e}");
+            }
             println!(
                 "{}: {}",
                 cell.id(),
@@ -230,4 +276,47 @@ pub fn report(args: &ReportArgs) -> ExitCode {
         }
         Err(e) => fail(e),
     }
+}
+
+fn status(dir: &Path) -> ExitCode {
+    let info_path = dir.join("sweep.json");
+    let info: SweepDirInfo = match std::fs::read_to_string(&info_path)
+        .map_err(|e| e.to_string())
+        .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
+    {
+        Ok(info) => info,
+        Err(e) => {
+            return fail(format!(
+                "{}: {e} (is this a sweep directory?)",
+                info_path.display()
+            ));
+        }
+    };
+    let (_, _, cells) = match load(&info.sweep_file) {
+        Ok(loaded) => loaded,
+        Err(code) => return code,
+    };
+    let _ = write_results(dir, &cells);
+    let states = crate::sweep::slurm::cell_states(dir, &cells);
+    let mut counts = std::collections::BTreeMap::new();
+    for (cell, (state, detail)) in cells.iter().zip(&states) {
+        *counts.entry(*state).or_insert(0usize) += 1;
+        println!(
+            "{:<12} {}{}",
+            state.as_str(),
+            cell.id(),
+            detail.as_ref().map_or(String::new(), |d| format!(" ({d})"))
+        );
+        if *state == crate::sweep::slurm::CellState::Failed {
+            for line in crate::sweep::slurm::log_tail(dir, cell, 5).lines() {
+                println!("             | {line}");
+            }
+        }
+    }
+    let summary: Vec<String> = counts
+        .iter()
+        .map(|(state, n)| format!("{n} {}", state.as_str()))
+        .collect();
+    println!("{} cells: {}", cells.len(), summary.join(", "));
+    ExitCode::SUCCESS
 }

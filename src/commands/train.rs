@@ -18,7 +18,7 @@ use zerobot_runtime::learn::cem::{evaluate_sequence, load_cem_state};
 use zerobot_runtime::learn::episodes::{Learner, episode_horizon};
 use zerobot_runtime::learn::eval::{EvalResult, evaluate};
 use zerobot_runtime::learn::train::{
-    AnyTrainer, TrainError, TrainOptions, load_policy, write_atomic,
+    AnyTrainer, EpisodeEnd, TrainError, TrainOptions, load_policy, write_atomic,
 };
 use zerobot_runtime::transfer::{Judge, Perception, TrackingNoise};
 
@@ -56,11 +56,21 @@ pub struct TrainArgs {
     /// Where the plan and its assets are built. Default: build/<task name>.
     #[arg(long)]
     pub build_dir: Option<PathBuf>,
+    /// When a training episode ends: at the first step in the goal (`success`), or always at
+    /// the horizon with success judged at its last step (`horizon`: the policy learns to stay).
+    #[arg(long, value_enum, default_value_t = EpisodeEndArg::Success)]
+    pub episode_end: EpisodeEndArg,
     /// Skip the real2sim stage: only an articulated scene (built from its URDF) trains then.
     #[arg(long, conflicts_with = "resume")]
     pub no_assets: bool,
     #[command(flatten)]
     pub path_flags: PathFlags,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EpisodeEndArg {
+    Success,
+    Horizon,
 }
 
 /// `--time-limit`: a finite number of seconds above zero (a NaN budget would be written into
@@ -174,6 +184,9 @@ pub(crate) struct RunInfo {
     pub(crate) plan_dir: PathBuf,
     pub(crate) time_limit_s: f64,
     pub(crate) envs: Option<usize>,
+    /// `horizon` when training episodes always run to the horizon (`--episode-end horizon`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub(crate) to_horizon: bool,
 }
 
 pub(crate) fn git_revision() -> String {
@@ -255,6 +268,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
                 .time_limit
                 .unwrap_or(prepared.config.train.time_limit_s),
             envs: args.envs,
+            to_horizon: args.episode_end == EpisodeEndArg::Horizon,
         };
         let plan_json = zerobot_compiler::plan_json(&prepared.plan);
         let info_json = serde_json::to_string_pretty(&info).unwrap_or_default() + "\n";
@@ -280,6 +294,11 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         threads: None,
         progress: true,
         stopping: Default::default(),
+        episode_end: if info.to_horizon {
+            EpisodeEnd::AtHorizon
+        } else {
+            EpisodeEnd::AtSuccess
+        },
     };
     let made = AnyTrainer::start(&config, &info.variant, &run_dir, &options, resume);
     let mut trainer = match made {
@@ -344,7 +363,7 @@ fn eval_line(r: &EvalResult) -> String {
         r.mean_return
     ) + &if r.contacts_refused > 0 {
         format!(
-            "; {} of {} chosen contacts refused by the real object",
+            "; {} of {} chosen contacts refused (the teleport would have touched the object)",
             r.contacts_refused, r.contacts_chosen
         )
     } else {
@@ -419,9 +438,7 @@ pub fn evaluate_run(run_dir: &Path, spec: &EvalSpec) -> Result<EvalResult, Strin
     }
     .map_err(|e| e.to_string())?;
     let judge = match spec.success_at {
-        SuccessAt::End => Judge::AtEnd {
-            horizon: episode_horizon(&trained),
-        },
+        SuccessAt::End => Judge::at_end(episode_horizon(&trained)),
         SuccessAt::AnyStep => Judge::AnyStep,
     };
     let mut learner =

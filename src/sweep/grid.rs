@@ -121,21 +121,41 @@ pub struct TrackingNoise {
 
 /// How the sweep's runs share the machine, as the sweep file says; `None` leaves the choice to
 /// the command line and its defaults (one job; the machine's cores divided by the jobs).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize)]
 pub struct Executor {
+    /// Slurm instead of child processes on this machine.
+    pub slurm: bool,
     /// Runs trained at once.
     pub jobs: Option<usize>,
     /// Threads per run.
     pub threads_per_job: Option<usize>,
+    /// Slurm's settings (unused locally).
+    pub partition: Option<String>,
+    pub account: Option<String>,
+    pub time_per_run_min: Option<u32>,
+    pub sbatch_options: Vec<String>,
 }
 
 impl Executor {
     pub fn of(sweep: &SweepFile) -> Self {
         let spec = sweep.executor.as_ref();
         let count = |value: Option<&Sp<u32>>| value.map(|v| v.value as usize);
+        let text = |value: Option<&Sp<String>>| value.map(|v| v.value.clone());
         Self {
+            slurm: spec
+                .and_then(|e| e.kind.as_ref())
+                .is_some_and(|k| k.value == zerobot_spec::sweep::ExecutorKind::Slurm),
             jobs: count(spec.and_then(|e| e.jobs.as_ref())),
             threads_per_job: count(spec.and_then(|e| e.threads_per_job.as_ref())),
+            partition: text(spec.and_then(|e| e.partition.as_ref())),
+            account: text(spec.and_then(|e| e.account.as_ref())),
+            time_per_run_min: spec
+                .and_then(|e| e.time_per_run_min.as_ref())
+                .map(|v| v.value),
+            sbatch_options: spec
+                .and_then(|e| e.sbatch_options.as_ref())
+                .map(|o| o.value.iter().map(|v| v.value.clone()).collect())
+                .unwrap_or_default(),
         }
     }
 }

@@ -5,3 +5,4 @@ pub mod grid;
 pub mod report;
 pub mod results;
 pub mod run;
+pub mod slurm;

@@ -281,6 +281,7 @@ pub fn run_cell(
             plan_dir: plan_dir.clone(),
             time_limit_s: variant,
             envs: None,
+            to_horizon: false,
         };
         write_atomic(
             &run.join("plan.json"),
@@ -299,6 +300,7 @@ pub fn run_cell(
         threads,
         progress: false,
         stopping: stopping_of(cell),
+        episode_end: Default::default(),
     };
     let resume = run.join("checkpoint").exists();
     let trained_marker = run.join("trained.json");

@@ -176,7 +176,13 @@ impl CemTrainer {
                 variant: variant.into(),
                 what: "the CEM trajectory optimiser without its `cem` settings in the plan".into(),
             })?;
-        let learner = cem_learner(config, options.envs, options.threads, &cem)?;
+        let learner = cem_learner(
+            config,
+            options.envs,
+            options.threads,
+            &cem,
+            options.episode_end,
+        )?;
         let steps = learner.episode_steps as usize;
         let action_size = learner.action_size;
         let state = CemState {
@@ -396,9 +402,11 @@ fn cem_learner(
     envs: Option<usize>,
     threads: Option<usize>,
     cem: &CemConfig,
+    episode_end: crate::learn::train::EpisodeEnd,
 ) -> Result<Learner, BuildError> {
     let n = envs.unwrap_or(cem.population as usize).max(1);
-    Learner::new(config, n, threads)
+    let context = crate::env::EnvContext::new(config)?.with_judge(episode_end.judge(config));
+    Learner::with_context(config, context, n, threads)
 }
 
 /// Reads `checkpoint/cem.json` of a run.

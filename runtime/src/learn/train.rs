@@ -75,6 +75,32 @@ pub struct TrainOptions {
     /// Print a progress line per iteration on stderr.
     pub progress: bool,
     pub stopping: Stopping,
+    pub episode_end: EpisodeEnd,
+}
+
+/// When a training episode ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EpisodeEnd {
+    /// At the first step that meets the task's criteria (or the horizon): the policy is never
+    /// asked to stay in the goal.
+    #[default]
+    AtSuccess,
+    /// Always at the horizon, success judged at its last step (no settle): the policy learns to
+    /// reach the goal and stay there, which is what the evaluations judge.
+    AtHorizon,
+}
+
+impl EpisodeEnd {
+    /// The success rule of a training env of `config`.
+    pub fn judge(self, config: &EnvConfig) -> crate::transfer::Judge {
+        match self {
+            EpisodeEnd::AtSuccess => crate::transfer::Judge::AnyStep,
+            EpisodeEnd::AtHorizon => crate::transfer::Judge::AtEnd {
+                horizon: crate::learn::episodes::episode_horizon(config),
+                settle: false,
+            },
+        }
+    }
 }
 
 /// What success rate the stopping rule reads, every [`EVAL_EVERY`] iterations.
@@ -279,7 +305,9 @@ impl Trainer {
     ) -> Result<Trainer, TrainError> {
         check_supported(config, variant)?;
         let envs = options.envs.unwrap_or(config.train.envs as usize).max(1);
-        let learner = Learner::new(config, envs, options.threads)?;
+        let context =
+            crate::env::EnvContext::new(config)?.with_judge(options.episode_end.judge(config));
+        let learner = Learner::with_context(config, context, envs, options.threads)?;
         let ppo = config.train.ppo.clone().unwrap_or_else(default_ppo);
         let device = training_device();
         let hidden: Vec<usize> = ppo.hidden.iter().map(|&h| h.max(1) as usize).collect();
@@ -521,9 +549,8 @@ impl Trainer {
         envs: usize,
         episodes: usize,
     ) -> Result<f64, TrainError> {
-        let judge = crate::transfer::Judge::AtEnd {
-            horizon: crate::learn::episodes::episode_horizon(&self.config),
-        };
+        let judge =
+            crate::transfer::Judge::at_end(crate::learn::episodes::episode_horizon(&self.config));
         let context = crate::env::EnvContext::new(&self.config)?.with_judge(judge);
         let threads = self.learner.vec_env.threads();
         let mut learner = Learner::with_context(&self.config, context, envs.max(1), threads)?;
