@@ -65,7 +65,7 @@ write_conf() {
   cat > "$conf_dir/slurm.conf" <<CONF
 # Written by zerobot's scripts/slurm_local.sh: one node, this machine.
 ClusterName=zerobot-local
-SlurmctldHost=$host
+SlurmctldHost=$host(127.0.0.1)
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
@@ -93,10 +93,9 @@ InactiveLimit=0
 MinJobAge=300
 KillWait=10
 Waittime=0
-NodeName=$host CPUs=$cpus RealMemory=$memory State=UNKNOWN
+NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$memory State=UNKNOWN
 PartitionName=local Nodes=$host Default=YES MaxTime=INFINITE State=UP OverSubscribe=NO
 CONF
-  printf 'CgroupPlugin=disabled\n' > "$conf_dir/cgroup.conf"
 }
 
 running() { pgrep -x "$1" >/dev/null 2>&1; }

@@ -98,7 +98,8 @@ fn a_sweep_runs_resumes_after_a_kill_and_reports() {
     }
     assert!(!second.join("record.json").exists());
     let first_record = std::fs::read_to_string(&first).expect("record");
-    let before_kill = metrics_iterations(&second).len();
+    // A run killed before its first checkpoint starts again; one killed after it resumes.
+    let had_checkpoint = second.join("checkpoint").exists();
 
     // Run again: the finished run is skipped, the killed one resumes and finishes.
     let output = zerobot()
@@ -113,7 +114,7 @@ fn a_sweep_runs_resumes_after_a_kill_and_reports() {
         first_record
     );
     let log = std::fs::read_to_string(second.join("log.txt")).expect("log");
-    assert!(log.contains("resumed") || before_kill == 0, "{log}");
+    assert_eq!(log.contains("resumed"), had_checkpoint, "{log}");
     let iterations = metrics_iterations(&second);
     assert!(
         iterations.windows(2).all(|w| w[1] == w[0] + 1) && iterations.first() == Some(&1),

@@ -240,10 +240,25 @@ pub struct TrainingOverridesSpec {
     /// When training stops.
     #[serde(default)]
     pub stopping: Option<StoppingSpec>,
+    /// When a training episode ends: `success` (at the first step in the goal, zerobot's
+    /// default) or `horizon` (always at the last step, success judged there: the policy learns
+    /// to stay in the goal, which the evaluations judge).
+    #[serde(default)]
+    pub episode_end: Option<Sp<EpisodeEndSpec>>,
     /// The scene's workspace box, world frame, metres (the task's `scene.workspace`): objects
     /// leaving it end the episode, contacts must lie in it, and it is CRL-Octree's root cell.
     #[serde(default)]
     pub workspace: Option<WorkspaceSpec>,
+}
+
+/// When a training episode ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum EpisodeEndSpec {
+    /// At the first step that meets the task's criteria.
+    Success,
+    /// At the horizon, success judged at its last step.
+    Horizon,
 }
 
 /// An axis-aligned box, world frame, metres.

@@ -65,6 +65,8 @@ pub struct TrainingOverrides {
     pub stopping: Option<StoppingRule>,
     /// The scene's workspace box `(min, max)`, world frame, metres.
     pub workspace: Option<([f64; 3], [f64; 3])>,
+    /// Training episodes always run to the horizon (`episode_end: horizon`).
+    pub to_horizon: bool,
 }
 
 /// When contacts are sampled.
@@ -202,6 +204,10 @@ impl TrainingOverrides {
             }),
             stopping: spec.stopping.as_ref().map(StoppingRule::of),
             workspace: spec.workspace.as_ref().map(|w| (w.min.value, w.max.value)),
+            to_horizon: spec
+                .episode_end
+                .as_ref()
+                .is_some_and(|e| e.value == zerobot_spec::sweep::EpisodeEndSpec::Horizon),
         }
     }
 }
@@ -835,6 +841,7 @@ groups:
                     episodes: 10
                 }),
                 workspace: None,
+                to_horizon: false,
             }
         );
         for cell in [default, paper] {

@@ -26,7 +26,7 @@ use std::time::{Duration, Instant};
 use serde::{Deserialize, Serialize};
 use zerobot_compiler::Plan;
 use zerobot_runtime::learn::eval::EvalResult;
-use zerobot_runtime::learn::train::{AnyTrainer, Stopping, TrainOptions, write_atomic};
+use zerobot_runtime::learn::train::{AnyTrainer, EpisodeEnd, Stopping, TrainOptions, write_atomic};
 use zerobot_runtime::transfer::TrackingNoise;
 
 use crate::cli::{PathFlags, compile_with_assets};
@@ -281,7 +281,7 @@ pub fn run_cell(
             plan_dir: plan_dir.clone(),
             time_limit_s: variant,
             envs: None,
-            to_horizon: false,
+            to_horizon: cell.training.to_horizon,
         };
         write_atomic(
             &run.join("plan.json"),
@@ -300,7 +300,11 @@ pub fn run_cell(
         threads,
         progress: false,
         stopping: stopping_of(cell),
-        episode_end: Default::default(),
+        episode_end: if info.to_horizon {
+            EpisodeEnd::AtHorizon
+        } else {
+            EpisodeEnd::AtSuccess
+        },
     };
     let resume = run.join("checkpoint").exists();
     let trained_marker = run.join("trained.json");

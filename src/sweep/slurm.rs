@@ -76,27 +76,16 @@ fn run_slurm(program: &str, args: &[String]) -> Result<String, String> {
 }
 
 /// The queued (pending or running) array tasks of `jobs`, from `squeue`, one per task (`-r`).
+/// The whole queue is listed and filtered here: `squeue -j` refuses a list naming a job that has
+/// left the queue.
 pub fn queued(jobs: &[String]) -> Result<Vec<TaskState>, String> {
     if jobs.is_empty() {
         return Ok(Vec::new());
     }
     let out = run_slurm(
         "squeue",
-        &[
-            "-h".into(),
-            "-r".into(),
-            "-j".into(),
-            jobs.join(","),
-            "-o".into(),
-            "%F %K %T".into(),
-        ],
-    );
-    // squeue refuses a list whose jobs have all left the queue ("Invalid job id specified").
-    let out = match out {
-        Ok(out) => out,
-        Err(e) if e.contains("Invalid job id") => String::new(),
-        Err(e) => return Err(e),
-    };
+        &["-h".into(), "-r".into(), "-o".into(), "%F %K %T".into()],
+    )?;
     Ok(out
         .lines()
         .filter_map(|line| {
@@ -110,6 +99,7 @@ pub fn queued(jobs: &[String]) -> Result<Vec<TaskState>, String> {
                 state,
             })
         })
+        .filter(|t| jobs.contains(&t.job_id))
         .collect())
 }
 
@@ -175,17 +165,31 @@ fn time_minutes(executor: &Executor, cells: &[&Cell]) -> u32 {
     })
 }
 
+/// One submission's job array.
+pub struct BatchJob<'a> {
+    /// The sweep directory (absolute) and the `zerobot` binary the tasks run.
+    pub dir: &'a Path,
+    pub exe: &'a Path,
+    /// The sweep's name.
+    pub name: &'a str,
+    pub submission: usize,
+    /// Array tasks, CPUs each, minutes each.
+    pub count: usize,
+    pub threads: usize,
+    pub minutes: u32,
+}
+
 /// The batch script of one submission.
-pub fn batch_script(
-    dir: &Path,
-    exe: &Path,
-    name: &str,
-    submission: usize,
-    count: usize,
-    executor: &Executor,
-    threads: usize,
-    minutes: u32,
-) -> String {
+pub fn batch_script(job: &BatchJob, executor: &Executor) -> String {
+    let BatchJob {
+        dir,
+        exe,
+        name,
+        submission,
+        count,
+        threads,
+        minutes,
+    } = *job;
     let slurm = slurm_dir(dir);
     let cells = slurm.join(format!("job-{submission}.cells"));
     let throttle = executor.jobs.map_or(String::new(), |j| format!("%{j}"));
@@ -262,14 +266,16 @@ pub fn submit(
     std::fs::write(&cells_path, ids.join("\n") + "\n")
         .map_err(|e| io_error("write", &cells_path, e))?;
     let script = batch_script(
-        &dir,
-        &exe,
-        name,
-        number,
-        ids.len(),
+        &BatchJob {
+            dir: &dir,
+            exe: &exe,
+            name,
+            submission: number,
+            count: ids.len(),
+            threads,
+            minutes: time_minutes(executor, &todo),
+        },
         executor,
-        threads,
-        time_minutes(executor, &todo),
     );
     let script_path = slurm.join(format!("job-{number}.sbatch"));
     std::fs::write(&script_path, script).map_err(|e| io_error("write", &script_path, e))?;
