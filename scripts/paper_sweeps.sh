@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # The paper's three experiments, one after the other, each resumable (run this again after a kill
-# and it goes on where it stopped), then their reports into docs/results/.
+# and it goes on where it stopped), then their reports into docs/results/<sweep>/. The sweep
+# directories themselves are docs/results/<sweep>/sweep/: their finished runs (records, metrics,
+# logs, plans) are committed, so that a fresh checkout resumes the sweep; checkpoints and builds
+# are not (docs/results/.gitignore).
 #
 #   scripts/paper_sweeps.sh [real2sim microwave action_space]
 #
@@ -12,6 +15,6 @@ bin=./target/release/zerobot
 names=("$@")
 [ ${#names[@]} -gt 0 ] || names=(real2sim microwave action_space)
 for name in "${names[@]}"; do
-  "$bin" sweep "sweeps/$name.yaml" -o "runs/sweeps/$name"
-  "$bin" report "runs/sweeps/$name" -o "docs/results/$name"
+  "$bin" sweep "sweeps/$name.yaml" -o "docs/results/$name/sweep"
+  "$bin" report "docs/results/$name/sweep" -o "docs/results/$name"
 done

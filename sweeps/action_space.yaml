@@ -24,8 +24,8 @@
 # - octree_table_top: CRL-Octree's root. By default it is the task's workspace (2 x 2 x 1.8 m,
 #   final cells 6 cm); this group gives it the table top, 0.8 x 0.8 x 0.4 m (cells 2.5 cm).
 #
-#   zerobot sweep sweeps/action_space.yaml
-#   zerobot report runs/sweeps/action_space -o docs/results/action_space
+#   zerobot sweep sweeps/action_space.yaml -o docs/results/action_space/sweep   # resumable: run it again to go on
+#   zerobot report docs/results/action_space/sweep -o docs/results/action_space
 version: 1
 sweep: action_space
 description: Which action space learns SlideBowl fastest.

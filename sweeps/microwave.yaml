@@ -4,8 +4,8 @@
 # either mesh yet), so only the evaluation in the trained world is defined: the transfer
 # evaluation needs a rigid object.
 #
-#   zerobot sweep sweeps/microwave.yaml
-#   zerobot report runs/sweeps/microwave -o docs/results/microwave
+#   zerobot sweep sweeps/microwave.yaml -o docs/results/microwave/sweep   # resumable: run it again to go on
+#   zerobot report docs/results/microwave/sweep -o docs/results/microwave
 version: 1
 sweep: microwave
 description: OpenMicrowave, zerobot vs the oracle mesh.

@@ -5,8 +5,8 @@
 # evaluated in the world it trained in and on the real-object stand-in (the task's reference mesh,
 # perceived through the trained mesh at its tracked pose: `zerobot eval --transfer`).
 #
-#   zerobot sweep sweeps/real2sim.yaml            # resumable: run it again to go on
-#   zerobot report runs/sweeps/real2sim -o docs/results/real2sim
+#   zerobot sweep sweeps/real2sim.yaml -o docs/results/real2sim/sweep   # resumable: run it again to go on
+#   zerobot report docs/results/real2sim/sweep -o docs/results/real2sim
 version: 1
 sweep: real2sim
 description: Generated vs partial vs retrieved meshes, judged on the real-object stand-in.

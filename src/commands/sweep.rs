@@ -133,13 +133,13 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
     let info_path = dir.join("sweep.json");
     if let Ok(text) = std::fs::read_to_string(&info_path)
         && let Ok(previous) = serde_json::from_str::<SweepDirInfo>(&text)
-        && previous.sweep_file != absolute
+        && previous.name != name
     {
         return fail(format!(
-            "{} runs {}, not {}: choose another -o",
+            "{} runs the sweep `{}` ({}), not `{name}`: choose another -o",
             dir.display(),
+            previous.name,
             previous.sweep_file.display(),
-            absolute.display()
         ));
     }
     let info = SweepDirInfo {

@@ -290,7 +290,13 @@ pub fn run_cell(
         .map_err(|e| e.to_string())?;
         write_json(&run.join("run.json"), &info)?;
     }
-    let (info, plan) = read_run(&run)?;
+    let (mut info, plan) = read_run(&run)?;
+    // A sweep directory that moved (a fresh checkout of committed results) resumes against
+    // its own build.
+    if info.plan_dir != plan_dir {
+        info.plan_dir = plan_dir.clone();
+        write_json(&run.join("run.json"), &info)?;
+    }
     let config = run_env_config(&plan, &info)?;
     let options = TrainOptions {
         seed: info.seed,
