@@ -187,19 +187,19 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
     }
 }
 
-fn run_one(dir: &Path, id: &str, threads: Option<usize>) -> ExitCode {
-    let info_path = dir.join("sweep.json");
-    let info: SweepDirInfo = match std::fs::read_to_string(&info_path)
+/// `DIR/sweep.json`: which sweep file a sweep directory runs.
+fn read_dir_info(dir: &Path) -> Result<SweepDirInfo, String> {
+    let path = dir.join("sweep.json");
+    std::fs::read_to_string(&path)
         .map_err(|e| e.to_string())
         .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
-    {
+        .map_err(|e| format!("{}: {e} (is this a sweep directory?)", path.display()))
+}
+
+fn run_one(dir: &Path, id: &str, threads: Option<usize>) -> ExitCode {
+    let info = match read_dir_info(dir) {
         Ok(info) => info,
-        Err(e) => {
-            return fail(format!(
-                "{}: {e} (is this a sweep directory?)",
-                info_path.display()
-            ));
-        }
+        Err(e) => return fail(e),
     };
     let (name, _, cells) = match load(&info.sweep_file) {
         Ok(loaded) => loaded,
@@ -242,8 +242,7 @@ pub fn report(args: &ReportArgs) -> ExitCode {
         ));
     }
     // A sweep directory's results are first brought up to date with its finished runs.
-    if let Ok(text) = std::fs::read_to_string(dir.join("sweep.json"))
-        && let Ok(info) = serde_json::from_str::<SweepDirInfo>(&text)
+    if let Ok(info) = read_dir_info(&dir)
         && let Ok((_, _, cells)) = crate::sweep::grid::load_cells(&info.sweep_file)
     {
         let _ = write_results(&dir, &cells);
@@ -279,18 +278,9 @@ pub fn report(args: &ReportArgs) -> ExitCode {
 }
 
 fn status(dir: &Path) -> ExitCode {
-    let info_path = dir.join("sweep.json");
-    let info: SweepDirInfo = match std::fs::read_to_string(&info_path)
-        .map_err(|e| e.to_string())
-        .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
-    {
+    let info = match read_dir_info(dir) {
         Ok(info) => info,
-        Err(e) => {
-            return fail(format!(
-                "{}: {e} (is this a sweep directory?)",
-                info_path.display()
-            ));
-        }
+        Err(e) => return fail(e),
     };
     let (_, _, cells) = match load(&info.sweep_file) {
         Ok(loaded) => loaded,
