@@ -149,6 +149,23 @@ fn the_base_task_is_valid() {
 
 // The file as a whole.
 case!(yaml_syntax_unclosed_bracket, edit("[push]", "[push"));
+// A tab in the indentation is located at the tab, wherever the parser gave up.
+case!(tab_before_a_key, edit("  name: bowl", "\tname: bowl"));
+case!(
+    tab_before_a_top_level_key,
+    edit("version: 1", "\tversion: 1")
+);
+case!(
+    tab_after_spaces,
+    edit(
+        "    mask: assets/view/mask.png",
+        "  \t  mask: assets/view/mask.png"
+    )
+);
+case!(
+    tab_after_a_plain_scalar_line,
+    edit("    reference: assets", "\treference: assets")
+);
 case!(empty_file, String::new());
 case!(binary_garbage, "version: 1\0\u{1}\u{2}binary".to_owned());
 case!(multiple_documents, format!("{VALID}---\nversion: 1\n"));

@@ -98,7 +98,7 @@ fn from_yaml_error(
 ) -> Diagnostic {
     let span = error
         .location()
-        .map(|location| Span::from_location(&location))
+        .map(|location| Span::from_location(&location, source))
         .filter(|span| span.offset <= source.len())
         .unwrap_or_default();
     let text = error.to_string();
@@ -130,6 +130,22 @@ fn from_yaml_error(
         ),
         _ => ("spec::invalid", "fix this value"),
     };
+    // YAML indents with spaces only. The parser reports a tab in the indentation where it gave
+    // up, often a line later or at the start of the next token: point at the tab itself.
+    let mut span = span;
+    if code == "spec::yaml_syntax" {
+        if let Some(tab) = indentation_tab(source, span.offset) {
+            span = tab;
+            message = "a tab in the indentation: YAML indents with spaces only".to_owned();
+        } else if message.contains("tab") {
+            span = nearest_tab(source, span.offset).unwrap_or(span);
+        }
+    }
+    let help = if message.starts_with("a tab in the indentation") {
+        "replace the tab with spaces (indent nested keys by two spaces)"
+    } else {
+        help
+    };
     let span = if span.len == 0 && span.offset < source.len() {
         Span::new(span.offset, next_char_len(source, span.offset))
     } else {
@@ -138,6 +154,37 @@ fn from_yaml_error(
     Diagnostic::new(code, span, message)
         .label("here")
         .help(help)
+}
+
+/// The first tab in the leading whitespace of a line with content, on the lines up to the one
+/// after `offset`'s (the parser stops at the token after the tab).
+fn indentation_tab(source: &str, offset: usize) -> Option<Span> {
+    let last_line = source[..offset.min(source.len())].matches('\n').count() + 1;
+    let mut start = 0usize;
+    for line in source.split_inclusive('\n').take(last_line + 1) {
+        let content = line.trim_start_matches([' ', '\t']);
+        let indent = &line[..line.len() - content.len()];
+        let blank = content.trim().is_empty() || content.starts_with('#');
+        if !blank && let Some(at) = indent.find('\t') {
+            return Some(Span::new(start + at, 1));
+        }
+        start += line.len();
+    }
+    None
+}
+
+/// The first tab at or after the start of `offset`'s line, within three lines.
+fn nearest_tab(source: &str, offset: usize) -> Option<Span> {
+    let offset = offset.min(source.len());
+    let line_start = source[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let window: usize = source[line_start..]
+        .split_inclusive('\n')
+        .take(3)
+        .map(str::len)
+        .sum();
+    source[line_start..line_start + window]
+        .find('\t')
+        .map(|at| Span::new(line_start + at, 1))
 }
 
 fn next_char_len(source: &str, offset: usize) -> usize {

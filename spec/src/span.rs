@@ -22,14 +22,37 @@ impl Span {
         Self { offset: 0, len: 0 }
     }
 
-    pub(crate) fn from_location(location: &serde_saphyr::Location) -> Self {
+    /// The span of a parser location in `source`: its byte range where the parser knows it, else
+    /// its line and column (a syntax error carries only those: taking the missing byte offset as
+    /// 0 put every such error at 1:1).
+    pub(crate) fn from_location(location: &serde_saphyr::Location, source: &str) -> Self {
         let span = location.span();
-        match (span.byte_offset(), span.byte_len()) {
-            (Some(offset), Some(len)) => Self {
+        if let (Some(offset), Some(len)) = (span.byte_offset(), span.byte_len()) {
+            return Self {
                 offset: usize::try_from(offset).unwrap_or(usize::MAX),
                 len: usize::try_from(len).unwrap_or(0),
-            },
-            _ => Self::default(),
+            };
+        }
+        let (line, column) = (location.line(), location.column());
+        if line == 0 {
+            return Self::default();
+        }
+        let Some(line_start) = source
+            .split_inclusive('\n')
+            .take(usize::try_from(line - 1).unwrap_or(usize::MAX))
+            .map(str::len)
+            .try_fold(0usize, |sum, len| sum.checked_add(len))
+            .filter(|start| *start <= source.len())
+        else {
+            return Self::default();
+        };
+        let text = &source[line_start..];
+        let line_text = text.split('\n').next().unwrap_or("");
+        let skip = usize::try_from(column.saturating_sub(1)).unwrap_or(usize::MAX);
+        let within: usize = line_text.chars().take(skip).map(char::len_utf8).sum();
+        Self {
+            offset: line_start + within,
+            len: 0,
         }
     }
 }
@@ -83,7 +106,8 @@ impl<T> std::ops::Deref for Sp<T> {
 impl<'de, T: Deserialize<'de>> Deserialize<'de> for Sp<T> {
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
         let spanned = serde_saphyr::Spanned::<T>::deserialize(deserializer)?;
-        let span = Span::from_location(&spanned.referenced);
+        // A value's location always carries its byte range (the text is not at hand here).
+        let span = Span::from_location(&spanned.referenced, "");
         Ok(Self {
             value: spanned.value,
             span,
