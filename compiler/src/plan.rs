@@ -385,3 +385,85 @@ pub struct CemConfig {
     /// Lower bound on each action dimension's standard deviation (covariance clamping).
     pub min_std: f64,
 }
+
+/// Why a `plan.json` could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanReadError {
+    #[error("cannot read {path}: {reason}")]
+    Io { path: String, reason: String },
+    #[error("{path} is not a zerobot plan: {reason}")]
+    NotAPlan { path: String, reason: String },
+    #[error(
+        "{path} was made by {generator} with plan version {found}; this zerobot ({this}) reads plan version {PLAN_VERSION}\n  help: recompile it with `zerobot compile {task}`{run_hint}"
+    )]
+    Version {
+        path: String,
+        generator: String,
+        found: u64,
+        this: String,
+        task: String,
+        /// How to redo the run, where the plan is a run's copy.
+        run_hint: String,
+    },
+    #[error(
+        "{path} (plan version {PLAN_VERSION}) does not match this zerobot's plan format: {reason}"
+    )]
+    Invalid { path: String, reason: String },
+}
+
+/// The generator string this build writes into plans.
+pub fn generator() -> String {
+    format!("zerobot {}", env!("CARGO_PKG_VERSION"))
+}
+
+/// Reads a `plan.json`, checking its `plan_version` before anything else: a plan of another
+/// version (an old build's, or a newer one's) is refused with who made it and how to remake it,
+/// not with the first field that fails to parse.
+pub fn read_plan(path: &std::path::Path) -> Result<Plan, PlanReadError> {
+    let shown = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| PlanReadError::Io {
+        path: shown.clone(),
+        reason: e.to_string(),
+    })?;
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| PlanReadError::NotAPlan {
+            path: shown.clone(),
+            reason: format!("not JSON ({e})"),
+        })?;
+    let Some(found) = value
+        .get("plan_version")
+        .and_then(serde_json::Value::as_u64)
+    else {
+        return Err(PlanReadError::NotAPlan {
+            path: shown,
+            reason: "it has no `plan_version`".to_owned(),
+        });
+    };
+    if found != u64::from(PLAN_VERSION) {
+        let text_of = |pointer: &str| {
+            value
+                .pointer(pointer)
+                .and_then(serde_json::Value::as_str)
+                .map(str::to_owned)
+        };
+        let is_run_copy = path
+            .parent()
+            .is_some_and(|dir| dir.join("run.json").is_file());
+        return Err(PlanReadError::Version {
+            path: shown,
+            generator: text_of("/generator").unwrap_or_else(|| "an unknown zerobot".to_owned()),
+            found,
+            this: generator(),
+            task: text_of("/task/source").unwrap_or_else(|| "TASK.yaml".to_owned()),
+            run_hint: if is_run_copy {
+                " and train the run again (a run cannot resume across plan versions)".to_owned()
+            } else {
+                String::new()
+            },
+        });
+    }
+    serde_json::from_value(value).map_err(|e| PlanReadError::Invalid {
+        path: shown,
+        reason: e.to_string(),
+    })
+}

@@ -34,11 +34,9 @@ pub fn read_urdf(spec: &str, base_dir: &Path) -> Result<UrdfSource, BuildError> 
         });
     }
     let path = base_dir.join(spec);
-    let text = std::fs::read_to_string(&path).map_err(|e| BuildError::Urdf {
-        path: path.display().to_string(),
-        reason: e.to_string(),
-    })?;
-    let robot = urdf_rs::read_from_string(&text).map_err(|e| BuildError::Urdf {
+    // The compiler's reader: the same size limit and the same guard against a parser panic as
+    // when the task was compiled (the file may have changed since).
+    let robot = zerobot_compiler::inputs::urdf::load_urdf(&path).map_err(|e| BuildError::Urdf {
         path: path.display().to_string(),
         reason: e.to_string(),
     })?;

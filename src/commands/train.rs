@@ -22,8 +22,10 @@ use zerobot_runtime::learn::train::{
 };
 use zerobot_runtime::transfer::{Judge, Perception, TrackingNoise};
 
+use zerobot_runtime::memory::Workload;
+
 use crate::cli::PathFlags;
-use crate::commands::prepare_with;
+use crate::commands::{EnvsFrom, check_memory, envs_flag, prepare_with};
 
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
@@ -44,8 +46,9 @@ pub struct TrainArgs {
     /// Continue the run in RUN_DIR from its last checkpoint.
     #[arg(long, value_name = "RUN_DIR")]
     pub resume: Option<PathBuf>,
-    /// Parallel envs instead of the task's `training.envs`.
-    #[arg(long, value_parser = at_least_one)]
+    /// Parallel envs instead of the task's `training.envs` (1 to 65536, and what fits in
+    /// memory).
+    #[arg(long, value_parser = crate::commands::envs_flag)]
     pub envs: Option<usize>,
     /// Stop after this many PPO iterations.
     #[arg(long)]
@@ -88,11 +91,14 @@ fn positive_seconds(text: &str) -> Result<f64, String> {
     }
 }
 
-fn at_least_one(text: &str) -> Result<usize, String> {
+/// The most episodes per env one evaluation runs.
+pub const MAX_EPISODES: usize = 100_000;
+
+fn episodes_flag(text: &str) -> Result<usize, String> {
     match text.parse::<usize>() {
-        Ok(n) if n >= 1 => Ok(n),
+        Ok(n) if (1..=MAX_EPISODES).contains(&n) => Ok(n),
         _ => Err(format!(
-            "must be a whole number of at least 1, not `{text}`"
+            "must be a whole number from 1 to {MAX_EPISODES}, not `{text}`"
         )),
     }
 }
@@ -111,10 +117,11 @@ pub enum SuccessAt {
 pub struct EvalArgs {
     /// A run directory written by `zerobot train`.
     pub run_dir: PathBuf,
-    #[arg(long, default_value_t = 256)]
+    /// Parallel envs (1 to 65536, and what fits in memory).
+    #[arg(long, default_value_t = 256, value_parser = envs_flag)]
     pub envs: usize,
-    /// Episodes per env.
-    #[arg(long, default_value_t = 10)]
+    /// Episodes per env (1 to 100000).
+    #[arg(long, default_value_t = 10, value_parser = episodes_flag)]
     pub episodes: usize,
     /// Evaluate on the real-object stand-in instead of the world the policy trained in: the
     /// physics of the task's reference mesh at its fitted pose; the policy perceives it through
@@ -210,11 +217,8 @@ pub(crate) fn read_run(run_dir: &Path) -> Result<(RunInfo, Plan), String> {
         .map_err(|e| format!("{}: {e} (is this a run directory?)", info_path.display()))?;
     let info: RunInfo =
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", info_path.display()))?;
-    let plan_path = run_dir.join("plan.json");
-    let text =
-        std::fs::read_to_string(&plan_path).map_err(|e| format!("{}: {e}", plan_path.display()))?;
-    let plan: Plan =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", plan_path.display()))?;
+    let plan =
+        zerobot_compiler::plan::read_plan(&run_dir.join("plan.json")).map_err(|e| e.to_string())?;
     Ok((info, plan))
 }
 
@@ -243,6 +247,14 @@ pub fn train(args: &TrainArgs) -> ExitCode {
             Ok(p) => p,
             Err(code) => return code,
         };
+        let envs = args.envs.unwrap_or(prepared.config.train.envs as usize);
+        let from = match args.envs {
+            Some(_) => EnvsFrom::Flag("--envs"),
+            None => EnvsFrom::Task(task),
+        };
+        if let Err(code) = check_memory(&prepared.config, envs, Workload::Train, from) {
+            return code;
+        }
         let name = prepared.plan.task.name.clone();
         let run_dir = args.output.clone().unwrap_or_else(|| {
             PathBuf::from("runs").join(format!("{name}-{}-s{}", args.variant, args.seed))
@@ -286,6 +298,19 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         Ok(c) => c,
         Err(e) => return fail(e),
     };
+    if resume {
+        let envs = args
+            .envs
+            .or(info.envs)
+            .unwrap_or(config.train.envs as usize);
+        let from = match args.envs {
+            Some(_) => EnvsFrom::Flag("--envs"),
+            None => EnvsFrom::Other,
+        };
+        if let Err(code) = check_memory(&config, envs, Workload::Train, from) {
+            return code;
+        }
+    }
     let options = TrainOptions {
         seed: info.seed,
         time_limit_s: info.time_limit_s,
@@ -470,9 +495,18 @@ pub fn evaluate_run(run_dir: &Path, spec: &EvalSpec) -> Result<EvalResult, Strin
 }
 
 pub fn eval(args: &EvalArgs) -> ExitCode {
-    if args.envs == 0 || args.episodes == 0 {
-        eprintln!("error: --envs and --episodes must be at least 1");
-        return ExitCode::from(2);
+    let checked = read_run(&args.run_dir).and_then(|(info, plan)| run_env_config(&plan, &info));
+    match checked {
+        Ok(config) => {
+            let workload = Workload::Evaluate {
+                episodes: args.episodes,
+            };
+            if let Err(code) = check_memory(&config, args.envs, workload, EnvsFrom::Flag("--envs"))
+            {
+                return code;
+            }
+        }
+        Err(message) => return fail(message),
     }
     let spec = EvalSpec {
         envs: args.envs,

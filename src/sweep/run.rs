@@ -263,9 +263,8 @@ pub fn run_cell(
     })?;
     let started_fresh = !run.join("run.json").is_file();
     if started_fresh {
-        let text = std::fs::read_to_string(plan_dir.join("plan.json"))
-            .map_err(|e| io_error("read", &plan_dir.join("plan.json"), e))?;
-        let plan: Plan = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+        let plan = zerobot_compiler::plan::read_plan(&plan_dir.join("plan.json"))
+            .map_err(|e| e.to_string())?;
         let plan = cell_plan(&plan, cell)?;
         let variant = plan
             .variants
@@ -298,6 +297,22 @@ pub fn run_cell(
         write_json(&run.join("run.json"), &info)?;
     }
     let config = run_env_config(&plan, &info)?;
+    {
+        use zerobot_runtime::memory::{Workload, check, estimate, limit};
+        let limit = limit()?;
+        let envs = info.envs.unwrap_or(config.train.envs as usize);
+        let episodes = cell.evaluation.episodes as usize;
+        for (envs, workload) in [
+            (envs, Workload::Train),
+            (
+                cell.evaluation.envs as usize,
+                Workload::Evaluate { episodes },
+            ),
+        ] {
+            check(estimate(&config, envs, workload), limit.clone())
+                .map_err(|e| format!("this cell does not fit in memory: {e}"))?;
+        }
+    }
     let options = TrainOptions {
         seed: info.seed,
         time_limit_s: info.time_limit_s,

@@ -146,7 +146,7 @@ pub fn lower_task(input: &LowerInput) -> Result<Plan, Vec<Diagnostic>> {
     inputs.sort_by(|a, b| a.role.cmp(&b.role));
     Ok(Plan {
         plan_version: PLAN_VERSION,
-        generator: format!("zerobot {}", env!("CARGO_PKG_VERSION")),
+        generator: generator(),
         task: TaskInfo {
             name: task.name.value.clone(),
             description: task.description.clone(),
