@@ -7,6 +7,7 @@
 //! - [`state`]: the state vector in the plan's observation order.
 //! - [`reward`]: goal flow and the success criteria.
 //! - [`bench`]: simulation throughput.
+//! - [`memory`]: what a run will need in memory, checked before it allocates.
 //! - [`render`]: ray-cast pictures of a scene from the task's camera.
 //! - [`scripted`]: a scripted pushing policy for smoke runs.
 //! - [`transfer`]: the real-object stand-in: physics of one mesh, perception through another.
@@ -23,6 +24,7 @@ pub mod error;
 pub mod gripper;
 pub mod learn;
 pub mod math;
+pub mod memory;
 pub mod render;
 pub mod reward;
 pub mod scripted;

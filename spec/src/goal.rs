@@ -76,8 +76,8 @@ pub struct StageSpec {
     pub name: Sp<String>,
     /// The contact types this stage may sample: one or more of `push`, `grasp`.
     pub contacts: Sp<Vec<Sp<ContactType>>>,
-    /// Policy steps (control steps) after the contact. Default 10.
+    /// Policy steps (control steps) after the contact, 1 to 100000. Default 10.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 100000))]
     pub policy_steps: Option<Sp<u32>>,
 }

@@ -89,11 +89,11 @@ impl SeedsSpec {
 pub struct EvaluationSpec {
     /// Parallel evaluation environments. Default 256.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 65536))]
     pub envs: Option<Sp<u32>>,
     /// Episodes per environment. Default 10.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 100000))]
     pub episodes: Option<Sp<u32>>,
     /// Where to evaluate: `trained` (the mesh the policy trained on) and/or `transfer` (the
     /// real-object stand-in). Default both.
@@ -227,11 +227,11 @@ pub struct GroupSpec {
 pub struct TrainingOverridesSpec {
     /// Parallel simulated environments.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 65536))]
     pub envs: Option<Sp<u32>>,
-    /// Control steps per episode.
+    /// Control steps per episode, 1 to 100000.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 100000))]
     pub episode_steps: Option<Sp<u32>>,
     /// When contacts are sampled: `episode` (one contact per episode, the paper's single-stage
     /// setting) or an integer N ≥ 1 (a new contact every N policy steps).
@@ -288,11 +288,11 @@ pub struct StoppingSpec {
     pub rule: Sp<StoppingRule>,
     /// `checkpoint_eval` only: parallel evaluation environments per checkpoint. Default 256.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 65536))]
     pub envs: Option<Sp<u32>>,
     /// `checkpoint_eval` only: episodes per environment per checkpoint. Default 10.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 100000))]
     pub episodes: Option<Sp<u32>>,
 }
 
@@ -603,7 +603,7 @@ fn either_form(mut diagnostic: Diagnostic) -> Diagnostic {
 fn from_serde_error(source: &str, error: &serde_saphyr::Error) -> Diagnostic {
     let span = error
         .location()
-        .map(|location| Span::from_location(&location))
+        .map(|location| Span::from_location(&location, source))
         .filter(|span| span.offset <= source.len())
         .unwrap_or_default();
     let text = error.to_string();

@@ -41,13 +41,17 @@ pub struct SimSpec {
     pub drop_height: Option<Sp<f64>>,
 }
 
+/// The most parallel envs one process runs: a bound on `training.envs` and on every `--envs`
+/// (memory is checked against the machine besides).
+pub const MAX_ENVS: u32 = 65_536;
+
 /// The learning budget and its hyperparameters. Every key has a documented default.
 #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TrainingSpec {
-    /// Parallel simulated environments. Default 256.
+    /// Parallel simulated environments, 1 to 65536. Default 64.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 65536))]
     pub envs: Option<Sp<u32>>,
     /// Wall-clock budget in seconds; training stops at it. Default 400.
     #[serde(default)]
@@ -60,13 +64,14 @@ pub struct TrainingSpec {
     /// Seeds to train with, one run each. Default `[0]`.
     #[serde(default)]
     pub seeds: Option<Sp<Vec<Sp<u64>>>>,
-    /// Control steps before an episode times out. Default: the sum of the stages' policy steps.
+    /// Control steps before an episode times out, 1 to 100000. Default: the sum of the stages'
+    /// policy steps.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 100000))]
     pub episode_steps: Option<Sp<u32>>,
-    /// Surface points of the goal-flow reward. Default 400.
+    /// Surface points of the goal-flow reward, 1 to 100000. Default 400.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 100000))]
     pub flow_points: Option<Sp<u32>>,
     /// Residual actions are added to the goal-flow vector scaled by this. Default 0.1.
     #[serde(default)]
@@ -112,17 +117,17 @@ pub struct PpoSpec {
     #[serde(default)]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub clip: Option<Sp<f64>>,
-    /// Control steps per env per rollout. Default 16.
+    /// Control steps per env per rollout, 1 to 100000. Default 16.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 100000))]
     pub rollout_steps: Option<Sp<u32>>,
-    /// Passes over each rollout. Default 5.
+    /// Passes over each rollout, 1 to 1000. Default 5.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 1000))]
     pub epochs: Option<Sp<u32>>,
-    /// Minibatches per epoch. Default 4.
+    /// Minibatches per epoch, 1 to 65536. Default 4.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 65536))]
     pub minibatches: Option<Sp<u32>>,
     /// Value-loss coefficient. Default 0.5.
     #[serde(default)]
@@ -136,8 +141,10 @@ pub struct PpoSpec {
     #[serde(default)]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub max_grad_norm: Option<Sp<f64>>,
-    /// Hidden layer widths of the policy and value MLPs. Default `[64, 64]`.
+    /// Hidden layer widths of the policy and value MLPs: 1 to 8 layers, each 1 to 4096 wide.
+    /// Default `[64, 64]`.
     #[serde(default)]
+    #[schemars(length(min = 1, max = 8), inner(range(min = 1, max = 4096)))]
     pub hidden: Option<Sp<Vec<Sp<u32>>>>,
 }
 
@@ -145,9 +152,9 @@ pub struct PpoSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ContactSamplerSpec {
-    /// Candidates N sampled per decision. Default 64.
+    /// Candidates N sampled per decision, 1 to 4096. Default 64.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 4096))]
     pub candidates: Option<Sp<u32>>,
     /// Uniform-mixing probability K after warm-up, 0 to 1. Default 0.1.
     #[serde(default)]
@@ -157,8 +164,9 @@ pub struct ContactSamplerSpec {
     #[serde(default)]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub temperature: Option<Sp<f64>>,
-    /// Value warm-up: episodes per env sampled with `warmup_k`. Default 2.
+    /// Value warm-up: episodes per env sampled with `warmup_k`, at most 10000. Default 2.
     #[serde(default)]
+    #[schemars(range(max = 10000))]
     pub warmup_episodes: Option<Sp<u32>>,
     /// K during warm-up (mostly uniform). Default 0.9.
     #[serde(default)]

@@ -14,7 +14,7 @@ pub struct BenchSimArgs {
     /// Thread counts to measure, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     pub threads: Vec<usize>,
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = 256, value_parser = crate::commands::envs_flag)]
     pub envs: usize,
     /// Control steps of every env per measurement.
     #[arg(long, default_value_t = 100)]
@@ -81,6 +81,16 @@ pub fn bench_sim(args: &BenchSimArgs) -> ExitCode {
             || prepared.plan.task.name.clone(),
             |s| s.to_string_lossy().into_owned(),
         );
+        if crate::commands::check_memory(
+            &prepared.config,
+            args.envs,
+            zerobot_runtime::memory::Workload::Simulate,
+            crate::commands::EnvsFrom::Flag("--envs"),
+        )
+        .is_err()
+        {
+            return ExitCode::from(2);
+        }
         for &threads in &args.threads {
             match zerobot_runtime::bench_sim(&prepared.config, args.envs, threads, args.steps) {
                 Ok(r) if args.json => println!(

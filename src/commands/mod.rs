@@ -69,3 +69,91 @@ pub fn prepare_with(
         compile_seconds: started.elapsed().as_secs_f64(),
     })
 }
+
+/// The most parallel envs one process runs (the task format's bound on `training.envs` too).
+pub const MAX_ENVS: usize = zerobot_spec::training::MAX_ENVS as usize;
+
+/// `--envs`: a whole number from 1 to [`MAX_ENVS`].
+pub(crate) fn envs_flag(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if (1..=MAX_ENVS).contains(&n) => Ok(n),
+        Ok(n) if n > MAX_ENVS => Err(format!(
+            "{n} envs is more than one process runs (at most {MAX_ENVS}); spread larger runs over a sweep's jobs"
+        )),
+        _ => Err(format!(
+            "must be a whole number from 1 to {MAX_ENVS}, not `{text}`"
+        )),
+    }
+}
+
+/// Where a run's env count came from, for the message that refuses it.
+pub(crate) enum EnvsFrom<'a> {
+    /// A command-line flag (a usage error: exit status 2).
+    Flag(&'static str),
+    /// The task file's `training.envs` (or its default): a located diagnostic, exit status 1.
+    Task(&'a Path),
+    /// Somewhere else (a run directory, a sweep cell): a plain error.
+    Other,
+}
+
+/// Refuses a run whose memory estimate exceeds what this machine (or its cgroup, or
+/// `ZEROBOT_MEMORY_LIMIT`) gives it, before anything is allocated or written. Prints the
+/// refusal; the error is the exit status.
+pub(crate) fn check_memory(
+    config: &EnvConfig,
+    envs: usize,
+    workload: zerobot_runtime::memory::Workload,
+    from: EnvsFrom,
+) -> Result<(), ExitCode> {
+    use zerobot_runtime::memory;
+    let limit = memory::limit().map_err(|message| {
+        eprintln!("error: {message}");
+        ExitCode::from(2)
+    })?;
+    let Err(too_large) = memory::check(memory::estimate(config, envs, workload), limit) else {
+        return Ok(());
+    };
+    match from {
+        EnvsFrom::Flag(flag) => {
+            eprintln!("error: {flag} {envs}: {too_large}");
+            Err(ExitCode::from(2))
+        }
+        EnvsFrom::Task(task) => {
+            let file = task.display().to_string();
+            let source = std::fs::read_to_string(task).unwrap_or_default();
+            let span = zerobot_spec::load_task(&source)
+                .ok()
+                .and_then(|t| t.training.and_then(|t| t.envs).map(|e| e.span));
+            let text = too_large.to_string();
+            let (message, help) = text.split_once("\n  help: ").unwrap_or((&text, ""));
+            match span {
+                Some(span) => {
+                    let diagnostic = zerobot_spec::Diagnostic::new(
+                        "cli::memory_limit",
+                        span,
+                        format!("this run does not fit in memory: {message}"),
+                    )
+                    .label("too many envs for this machine")
+                    .help(help.to_owned());
+                    eprint!(
+                        "{}",
+                        crate::report::render_text(
+                            &file,
+                            &source,
+                            &[diagnostic],
+                            crate::cli::color_stderr()
+                        )
+                    );
+                }
+                None => eprintln!(
+                    "error: {file}: this run does not fit in memory: {message}\n  help: {help}"
+                ),
+            }
+            Err(ExitCode::FAILURE)
+        }
+        EnvsFrom::Other => {
+            eprintln!("error: this run does not fit in memory: {too_large}");
+            Err(ExitCode::FAILURE)
+        }
+    }
+}

@@ -27,8 +27,8 @@ pub struct SimArgs {
     /// The plan variant to simulate.
     #[arg(long, default_value = "zerobot")]
     pub variant: String,
-    /// Parallel envs.
-    #[arg(long, default_value_t = 256)]
+    /// Parallel envs (1 to 65536, and what fits in memory).
+    #[arg(long, default_value_t = 256, value_parser = crate::commands::envs_flag)]
     pub envs: usize,
     /// Control steps of every env.
     #[arg(long, default_value_t = 200)]
@@ -60,10 +60,6 @@ struct Tally {
 }
 
 pub fn sim(args: &SimArgs) -> ExitCode {
-    if args.envs == 0 {
-        eprintln!("error: --envs must be at least 1");
-        return ExitCode::from(2);
-    }
     let prepared = match prepare_with(
         &args.task,
         args.output.as_deref(),
@@ -74,6 +70,14 @@ pub fn sim(args: &SimArgs) -> ExitCode {
         Ok(prepared) => prepared,
         Err(code) => return code,
     };
+    if let Err(code) = crate::commands::check_memory(
+        &prepared.config,
+        args.envs,
+        zerobot_runtime::memory::Workload::Simulate,
+        crate::commands::EnvsFrom::Flag("--envs"),
+    ) {
+        return code;
+    }
     match run(args, &prepared.config) {
         Ok(report) => {
             println!(
