@@ -162,7 +162,7 @@ pub fn run(cli: Cli) -> ExitCode {
     }
 }
 
-fn color_stderr() -> bool {
+pub(crate) fn color_stderr() -> bool {
     std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none()
 }
 
@@ -413,6 +413,18 @@ pub(crate) fn compile_with_assets(
     } else {
         Vec::new()
     };
+    // Warnings go to stderr with their snippets whatever the format (stdout stays parseable).
+    if !compiled.warnings.is_empty() {
+        eprint!(
+            "{}",
+            render_text(
+                &task.display().to_string(),
+                &compiled.source,
+                &compiled.warnings,
+                color_stderr()
+            )
+        );
+    }
     Ok((compiled, reports))
 }
 
@@ -461,7 +473,7 @@ fn compile(
                 ),
                 Format::Json => println!(
                     "{}",
-                    serde_json::to_string_pretty(&serde_json::json!({"ok": true, "plan": path.display().to_string(), "variants": variants, "diagnostics": []}))
+                    serde_json::to_string_pretty(&serde_json::json!({"ok": true, "plan": path.display().to_string(), "variants": variants, "diagnostics": to_json(&file, &compiled.source, &compiled.warnings)}))
                         .unwrap_or_default()
                 ),
             }

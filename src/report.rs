@@ -30,6 +30,13 @@ impl miette::Diagnostic for Located<'_> {
         Some(Box::new(self.diagnostic.code))
     }
 
+    fn severity(&self) -> Option<miette::Severity> {
+        Some(match self.diagnostic.severity {
+            zerobot_spec::diagnostic::Severity::Error => miette::Severity::Error,
+            zerobot_spec::diagnostic::Severity::Warning => miette::Severity::Warning,
+        })
+    }
+
     fn help<'b>(&'b self) -> Option<Box<dyn fmt::Display + 'b>> {
         self.diagnostic
             .help
@@ -105,7 +112,7 @@ pub fn to_json(file: &str, source: &str, diagnostics: &[Diagnostic]) -> Vec<serd
                 "column": column,
                 "end_line": end_line,
                 "end_column": end_column,
-                "severity": "error",
+                "severity": d.severity.as_str(),
                 "code": d.code,
                 "message": d.message,
                 "label": d.label,

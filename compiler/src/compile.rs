@@ -28,6 +28,8 @@ pub struct Compiled {
     pub task: zerobot_spec::TaskFile,
     /// The task file's directory (absolute): plan paths are relative to it.
     pub task_dir: PathBuf,
+    /// Problems that do not stop the compile, in file order (shown like errors, exit status 0).
+    pub warnings: Vec<Diagnostic>,
 }
 
 /// Runs the real2sim stage into `out_dir` (the plan's directory) and fills the plan's assets.
@@ -44,13 +46,23 @@ pub fn build_assets(
         task_dir: &compiled.task_dir,
         out_dir,
     };
-    run_stage(&mut compiled.plan, &input).map_err(|mut diagnostics| {
-        zerobot_spec::diagnostic::sort_diagnostics(&mut diagnostics);
+    let source = compiled.source.clone();
+    let widen = move |diagnostics: &mut Vec<Diagnostic>| {
+        for d in diagnostics.iter_mut() {
+            d.span = zerobot_spec::load::widen_flow(&source, d.span);
+        }
+        zerobot_spec::diagnostic::sort_diagnostics(diagnostics);
+    };
+    let staged = run_stage(&mut compiled.plan, &input).map_err(|mut diagnostics| {
+        widen(&mut diagnostics);
         CompileError::Invalid {
             text: compiled.source.clone(),
             diagnostics,
         }
-    })
+    })?;
+    compiled.warnings.extend(staged.warnings);
+    widen(&mut compiled.warnings);
+    Ok(staged.reports)
 }
 
 /// Why a task file did not compile.
@@ -148,6 +160,7 @@ pub fn compile_file(path: &Path, options: &CompileOptions) -> Result<Compiled, C
         source,
         task,
         task_dir,
+        warnings: Vec::new(),
     })
 }
 

@@ -2,6 +2,24 @@
 
 use crate::span::{Span, line_column};
 
+/// How bad a diagnostic is: an error stops the compile (exit status 1); a warning is shown the
+/// same way, with its snippet, and the compile goes on (exit status 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Severity {
+    #[default]
+    Error,
+    Warning,
+}
+
+impl Severity {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+        }
+    }
+}
+
 /// A problem in a task file, pointing at where it was written.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Diagnostic {
@@ -17,6 +35,7 @@ pub struct Diagnostic {
     pub help: Option<String>,
     /// Other places worth showing (e.g. where a duplicated key was first written).
     pub related: Vec<(Span, String)>,
+    pub severity: Severity,
 }
 
 impl Diagnostic {
@@ -28,7 +47,14 @@ impl Diagnostic {
             label: String::new(),
             help: None,
             related: Vec::new(),
+            severity: Severity::Error,
         }
+    }
+
+    /// Makes this a warning.
+    pub fn warning(mut self) -> Self {
+        self.severity = Severity::Warning;
+        self
     }
 
     pub fn label(mut self, label: impl Into<String>) -> Self {

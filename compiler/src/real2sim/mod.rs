@@ -12,6 +12,7 @@ mod kdtree;
 pub mod library;
 pub mod metrics;
 pub mod poisson;
+pub mod reach;
 pub mod render;
 pub mod rng;
 pub mod stage;

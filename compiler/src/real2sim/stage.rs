@@ -5,6 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use super::reach::{ReachReport, check_reach};
+
 use serde::{Deserialize, Serialize};
 use zerobot_spec::{Diagnostic, Span, TaskFile};
 
@@ -115,12 +117,9 @@ struct CachedFit {
 
 /// Runs the stage and fills `assets` of every variant's object. Problems are located in the
 /// task file (e.g. an empty mask at `object.view.mask`, an unalignable mesh at its path).
-pub fn run_stage(
-    plan: &mut Plan,
-    input: &StageInput,
-) -> Result<Vec<MeshVariantReport>, Vec<Diagnostic>> {
+pub fn run_stage(plan: &mut Plan, input: &StageInput) -> Result<Staged, Vec<Diagnostic>> {
     let Some(view) = plan.variants.first().and_then(|v| v.sim.view.clone()) else {
-        return Ok(Vec::new());
+        return Ok(Staged::default());
     };
     let base = input.task_dir;
     let seen = view_cloud(&view, base, input.task)?;
@@ -144,6 +143,7 @@ pub fn run_stage(
     let mut reports = Vec::new();
     let mut reference_in_world: Option<(TriMesh, PathBuf)> = None;
     let mut problems = Vec::new();
+    let mut reach: Option<ReachReport> = None;
     // The reference first: the others are compared against it.
     sources.sort_by_key(|(mesh, _)| !matches!(mesh, ObjectMesh::Reference { .. }));
     let reference_path = plan.variants.iter().find_map(|v| match &v.sim.object.mesh {
@@ -189,6 +189,14 @@ pub fn run_stage(
             }
         };
         let mesh_in_world = world_mesh(&fitted.metric, &fitted.cached.assets.world_from_object);
+        if users.contains(&0) {
+            reach = Some(check_reach(
+                plan,
+                input.task,
+                &fitted.metric,
+                &fitted.cached.assets.world_from_object,
+            ));
+        }
         if matches!(mesh, ObjectMesh::Reference { .. }) {
             reference_in_world = Some((mesh_in_world.clone(), fitted.dir.clone()));
         }
@@ -224,11 +232,24 @@ pub fn run_stage(
             seconds,
         });
     }
+    let reach = reach.unwrap_or_default();
+    problems.extend(reach.errors);
     if problems.is_empty() {
-        Ok(reports)
+        Ok(Staged {
+            reports,
+            warnings: reach.warnings,
+        })
     } else {
         Err(problems)
     }
+}
+
+/// What the stage built: a report per fitted mesh source, and warnings about the task that do
+/// not stop it (see [`check_reach`]).
+#[derive(Debug, Default)]
+pub struct Staged {
+    pub reports: Vec<MeshVariantReport>,
+    pub warnings: Vec<Diagnostic>,
 }
 
 /// The size error and Chamfer distance of a fit against the reference's, both in the world frame
