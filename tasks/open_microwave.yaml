@@ -31,6 +31,12 @@ articulation:
   joint: door_hinge
   tracked_link: door
   world_from_base: {position: [0.65, 0.0, 0.14]}
+  # The door's part of the fitted mesh (given, as in the paper): what lies in front of the body's
+  # front face (x = -0.225 in the body frame) over the door's span, clear of the table by 5 mm;
+  # the rest is the body.
+  segmentation:
+    - link: door
+      box: {center: [-0.27, -0.04, 0.0], size: [0.084, 0.25, 0.27]}
 
 goal:
   # The body stays where it is; the door opens.

@@ -394,7 +394,31 @@ case!(
         "articulation:\n  urdf: assets/franka_hand.urdf\n  joint: tcp_joint\n  tracked_link: tcp\n  world_from_base: {position: [0.65, 0.0, 0.14]}\ngoal:"
     )
 );
-case!(joint_goal_in_the_wrong_unit, edit("goal:", "articulation:\n  urdf: assets/microwave/microwave.urdf\n  joint: door_hinge\n  tracked_link: door\n  world_from_base: {position: [0.65, 0.0, 0.14]}\ngoal:").replace("position_tolerance: 0.03", "joint_at_least_m: 0.2"));
+case!(joint_goal_in_the_wrong_unit, edit("goal:", "articulation:\n  urdf: assets/microwave/microwave.urdf\n  joint: door_hinge\n  tracked_link: door\n  world_from_base: {position: [0.65, 0.0, 0.14]}\n  geometry: urdf\ngoal:").replace("position_tolerance: 0.03", "joint_at_least_m: 0.2"));
+// The given segmentation of the fitted mesh into links.
+const ARTICULATION: &str = "articulation:\n  urdf: assets/microwave/microwave.urdf\n  joint: door_hinge\n  tracked_link: door\n  world_from_base: {position: [0.65, 0.0, 0.14]}\n";
+case!(
+    segmentation_missing_for_fitted_links,
+    edit("goal:", &format!("{ARTICULATION}goal:"))
+);
+case!(
+    segmentation_with_urdf_geometry,
+    edit(
+        "goal:",
+        &format!(
+            "{ARTICULATION}  geometry: urdf\n  segmentation:\n    - link: door\n      box: {{center: [-0.27, -0.04, 0], size: [0.08, 0.25, 0.27]}}\ngoal:"
+        )
+    )
+);
+case!(
+    segmentation_of_the_root_an_unknown_link_and_a_flat_box,
+    edit(
+        "goal:",
+        &format!(
+            "{ARTICULATION}  segmentation:\n    - link: body\n      box: {{center: [0, 0, 0], size: [0.1, 0.1, 0.1]}}\n    - link: dor\n      box: {{center: [0, 0, 0], size: [0.1, 0.1, 0.1]}}\n    - link: door\n      box: {{center: [-0.27, -0.04, 0], size: [0.08, 0, 0.27]}}\ngoal:"
+        )
+    )
+);
 case!(
     gripper_urdf_missing,
     edit("goal:", "robot: {urdf: assets/gripper.urdf}\ngoal:")

@@ -295,7 +295,7 @@ fn train_refuses_a_budget_or_env_count_that_is_not_positive_before_writing_anyth
             "finite number of seconds above 0, not inf",
         ),
         ("--time-limit", "soon", "`soon` is not a number of seconds"),
-        ("--envs", "0", "at least 1, not `0`"),
+        ("--envs", "0", "from 1 to 65536, not `0`"),
     ] {
         let output = zerobot(&["train", "tasks/slide_bowl.yaml", flag, value, "-o", run_arg]);
         let stderr = String::from_utf8_lossy(&output.stderr);
@@ -351,12 +351,25 @@ fn a_run_whose_build_directory_was_cleaned_says_how_to_rebuild_it_and_works_afte
 }
 
 #[test]
-fn the_articulated_microwave_simulates_from_its_plan_without_assets() {
+fn the_articulated_microwave_simulates_from_its_fitted_parts_and_not_without_them() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let output = zerobot(&[
+    let without = zerobot(&[
         "sim",
         "tasks/open_microwave.yaml",
         "--no-assets",
+        "--envs",
+        "2",
+        "--steps",
+        "1",
+        "-o",
+        dir.path().to_str().expect("utf-8"),
+    ]);
+    let stderr = String::from_utf8_lossy(&without.stderr);
+    assert_eq!(without.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("`geometry: urdf`"), "{stderr}");
+    let output = zerobot(&[
+        "sim",
+        "tasks/open_microwave.yaml",
         "--envs",
         "2",
         "--steps",
@@ -377,9 +390,8 @@ fn the_articulated_microwave_simulates_from_its_plan_without_assets() {
 
 #[test]
 fn the_seven_paper_tasks_build_from_their_plans_and_step() {
-    // Six compile with their real2sim assets (cached in build/<task>); the articulated
-    // microwave is built from its URDF, without the real2sim stage (its fit fails, see
-    // docs/real2sim.md).
+    // All seven compile with their real2sim assets (cached in build/<task>); the articulated
+    // microwave's links are its fitted mesh cut by the task's segmentation.
     for (task, assets) in [
         ("multistage_book", true),
         ("push_up_ramp", true),
@@ -387,7 +399,7 @@ fn the_seven_paper_tasks_build_from_their_plans_and_step() {
         ("novel_poses", true),
         ("pull_from_shelf", true),
         ("grasp_handle", true),
-        ("open_microwave", false),
+        ("open_microwave", true),
     ] {
         let file = format!("tasks/{task}.yaml");
         let mut args = vec!["sim", file.as_str(), "--envs", "2", "--steps", "3"];

@@ -123,6 +123,9 @@ pub struct ObjectAssets {
     pub rmse: f64,
     /// Content hash of everything the assets were built from (the cache key).
     pub cache_key: String,
+    /// An articulated object's links cut from this mesh (`geometry: fitted`), root first.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub links: Vec<LinkAsset>,
 }
 
 /// Where a variant's object mesh comes from.
@@ -219,6 +222,57 @@ pub struct ArticulationConfig {
     pub limits: [f64; 2],
     pub world_from_base: Pose,
     pub fixed_base: bool,
+    /// The URDF's root link (no joint moves it).
+    #[serde(default)]
+    pub root_link: String,
+    /// `fitted`: the links are the variant's fitted mesh cut by `segmentation`
+    /// (`object.assets.links`); `urdf`: the URDF's own meshes.
+    #[serde(default)]
+    pub geometry: LinkGeometry,
+    /// The given segmentation: per moving link, the box (root-link frame, rest configuration)
+    /// whose triangles it gets.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub segmentation: Vec<LinkRegion>,
+}
+
+/// What an articulated object's links are made of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LinkGeometry {
+    Fitted,
+    /// The URDF's meshes (also what a plan without this field meant).
+    #[default]
+    Urdf,
+}
+
+/// A moving link's region of the fitted mesh.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkRegion {
+    pub link: String,
+    /// Box centre in the root link's frame, metres.
+    pub center: [f64; 3],
+    /// Box half extents, metres.
+    pub half_extents: [f64; 3],
+    /// The link's frame in the root link's frame at rest (every joint at its rest value).
+    pub root_from_link: Pose,
+    /// The joint that moves the link: a point on its axis and its direction, root-link frame.
+    pub joint_origin: [f64; 3],
+    pub joint_axis: [f64; 3],
+}
+
+/// One link's part of a fitted mesh, in the link's frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkAsset {
+    pub link: String,
+    /// OBJ, metres, in the link's frame (relative to the plan's directory).
+    pub mesh: String,
+    /// The part's convex decomposition (link frame), what a moving link collides with; empty
+    /// for the fixed root, which collides with its exact triangles.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub hulls: String,
+    pub triangles: usize,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

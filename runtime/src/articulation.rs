@@ -11,7 +11,8 @@ use std::path::Path;
 
 use rapier3d::math::{Pose, Vector};
 use rapier3d::prelude::*;
-use zerobot_compiler::plan::{ArticulationConfig, JointType};
+use zerobot_compiler::plan::{ArticulationConfig, JointType, LinkAsset};
+use zerobot_compiler::real2sim::decompose::read_hulls;
 
 use crate::error::BuildError;
 use crate::math::pose_from_plan;
@@ -59,6 +60,44 @@ pub struct ArticulationModel {
     pub friction: f32,
 }
 
+/// A link's collision shapes from its part of the fitted mesh (link frame): the exact triangles
+/// for a fixed link, the part's convex decomposition (else one hull per connected component)
+/// for a moving one.
+fn part_shapes(
+    part: &LinkAsset,
+    plan_dir: &Path,
+    mesh_use: MeshUse,
+) -> Result<Vec<(Pose, SharedShape)>, BuildError> {
+    let path = plan_dir.join(&part.mesh);
+    let mesh = crate::shapes::Mesh::load(&path, 1.0)?;
+    let shapes: Vec<SharedShape> = match mesh_use {
+        MeshUse::TriMesh => vec![mesh.trimesh(&path)?],
+        MeshUse::ConvexComponents if !part.hulls.is_empty() => {
+            let hulls_path = plan_dir.join(&part.hulls);
+            read_hulls(&hulls_path)
+                .map_err(|e| BuildError::Mesh {
+                    path: hulls_path.clone(),
+                    reason: e.to_string(),
+                })?
+                .iter()
+                .filter_map(|hull| {
+                    let points: Vec<Vector> = hull
+                        .vertices
+                        .iter()
+                        .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
+                        .collect();
+                    crate::shapes::clean_convex_hull(&points)
+                })
+                .collect()
+        }
+        MeshUse::ConvexComponents => mesh.component_hulls(),
+    };
+    if shapes.is_empty() {
+        return Err(BuildError::DegenerateHull { path });
+    }
+    Ok(shapes.into_iter().map(|s| (Pose::IDENTITY, s)).collect())
+}
+
 /// One articulation in one world.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArticulationHandles {
@@ -67,10 +106,13 @@ pub struct ArticulationHandles {
 }
 
 impl ArticulationModel {
+    /// The articulation of `config`; with `parts` (the fitted mesh cut into links, relative to
+    /// `plan_dir`), each link collides with its part instead of the URDF's meshes.
     pub fn load(
         config: &ArticulationConfig,
         base_dir: &Path,
         friction: f32,
+        parts: Option<(&[LinkAsset], &Path)>,
     ) -> Result<ArticulationModel, BuildError> {
         let source = urdf::read_urdf(&config.urdf, base_dir)?;
         let robot = &source.robot;
@@ -208,7 +250,14 @@ impl ArticulationModel {
                 name: link.name.clone(),
                 world_from_link_at_rest: world_from_link[i]
                     .ok_or_else(|| structure(format!("has the link `{}` detached", link.name)))?,
-                shapes: urdf::link_shapes(link, &source.dir, mesh_use)?,
+                shapes: match parts {
+                    None => urdf::link_shapes(link, &source.dir, mesh_use)?,
+                    Some((parts, plan_dir)) => match parts.iter().find(|p| p.link == link.name) {
+                        Some(part) => part_shapes(part, plan_dir, mesh_use)?,
+                        // A link no region names has no geometry of the fitted mesh.
+                        None => Vec::new(),
+                    },
+                },
                 mass_properties,
                 fixed,
             });

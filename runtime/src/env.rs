@@ -595,13 +595,32 @@ impl Env {
                 .map_or(true, |c| c.is_some())
             })
         };
-        let tracked = self.perceived_part_pose(context);
-        let trained_hit = perception
-            .trained
-            .object
-            .iter()
-            .flat_map(|o| o.pieces.iter())
-            .any(|(piece, _)| near(&tracked, piece.as_ref()));
+        let trained_hit = match (&perception.trained.articulation, &self.world.articulation) {
+            // The trained parts at the real links' poses (the same joints and link frames).
+            (Some(model), Some(handles)) => {
+                model
+                    .links
+                    .iter()
+                    .zip(&handles.links)
+                    .any(|(link, &handle)| {
+                        self.world.physics.bodies.get(handle).is_some_and(|body| {
+                            let world_from_link = *body.position();
+                            link.shapes.iter().any(|(link_from_shape, shape)| {
+                                near(&(world_from_link * *link_from_shape), shape.as_ref())
+                            })
+                        })
+                    })
+            }
+            _ => {
+                let tracked = self.perceived_part_pose(context);
+                perception
+                    .trained
+                    .object
+                    .iter()
+                    .flat_map(|o| o.pieces.iter())
+                    .any(|(piece, _)| near(&tracked, piece.as_ref()))
+            }
+        };
         trained_hit
             || self
                 .world

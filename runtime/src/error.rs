@@ -11,6 +11,10 @@ pub enum BuildError {
         "the plan's object has no simulation assets (`object.assets` is null); compile the task with its real2sim stage"
     )]
     MissingObjectAssets,
+    #[error(
+        "the articulated object is built from the fitted mesh's parts (`articulation.geometry: fitted`), and the plan has none: compile the task with its assets (not `--no-assets`), or set `geometry: urdf` to simulate the URDF's meshes"
+    )]
+    MissingLinkParts,
     #[error("cannot load the mesh `{path}`: {reason}")]
     Mesh { path: PathBuf, reason: String },
     #[error("the mesh `{path}` has no convex hull (all its points are coplanar or it is empty)")]

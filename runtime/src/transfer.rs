@@ -25,7 +25,9 @@ use rapier3d::math::{Pose, Rotation, Vector};
 use crate::error::BuildError;
 use crate::math::{SplitMix64, rotation_from_rotvec};
 use crate::reward::FlowPoints;
-use crate::world::{EnvConfig, Part, Scene};
+use zerobot_compiler::plan::LinkGeometry;
+
+use crate::world::{EnvConfig, Scene};
 
 /// The tracker's error: each control step, a translation with independent N(0, σ²) components
 /// (`position_m`, metres) and a rotation about a uniformly random axis by an N(0, σ²) angle
@@ -83,18 +85,36 @@ pub struct Perception {
 
 impl Perception {
     /// The perception of `trained` for a real world built from `real`: both are variants of one
-    /// plan whose object was fitted to the same view. Refused for articulated scenes (their
-    /// physics and their perception are the same URDF) and for variants without assets.
+    /// plan whose object was fitted to the same view. Refused for variants without assets, and
+    /// for articulated scenes that simulate the URDF's own meshes (physics and perception would
+    /// be the same geometry).
+    ///
+    /// An articulated object built from fitted parts (`geometry: fitted`) has the same joints
+    /// and link frames in both worlds (the articulation is given): the tracker reports each
+    /// link's frame, and the trained parts are perceived at the real links' poses
+    /// (`real_from_trained` is the identity then).
     pub fn new(
         real: &EnvConfig,
         trained: &EnvConfig,
         noise: TrackingNoise,
     ) -> Result<Perception, BuildError> {
-        if real.sim.articulation.is_some() || trained.sim.articulation.is_some() {
+        let urdf_geometry = |c: &EnvConfig| {
+            c.sim
+                .articulation
+                .as_ref()
+                .is_some_and(|a| a.geometry == LinkGeometry::Urdf)
+        };
+        if urdf_geometry(real) || urdf_geometry(trained) {
             return Err(BuildError::Invalid(
-                "the transfer evaluation needs a rigid object: an articulated scene's physics \
-                 and its perception are the same URDF"
+                "the transfer evaluation needs the object's own geometry: this articulated scene \
+                 simulates the URDF's meshes (`articulation.geometry: urdf`), so its physics and its \
+                 perception are the same"
                     .into(),
+            ));
+        }
+        if real.sim.articulation.is_some() != trained.sim.articulation.is_some() {
+            return Err(BuildError::Invalid(
+                "the real and the trained scene must both be articulated, or both rigid".into(),
             ));
         }
         let (Some(real_assets), Some(trained_assets)) =
@@ -102,17 +122,21 @@ impl Perception {
         else {
             return Err(BuildError::MissingObjectAssets);
         };
-        let world_from_real = crate::math::pose_from_plan(&real_assets.world_from_object);
-        let world_from_trained = crate::math::pose_from_plan(&trained_assets.world_from_object);
         let scene = Scene::build(trained)?;
-        debug_assert_eq!(scene.part, Part::Object);
+        let real_from_trained = if trained.sim.articulation.is_some() {
+            Pose::IDENTITY
+        } else {
+            let world_from_real = crate::math::pose_from_plan(&real_assets.world_from_object);
+            let world_from_trained = crate::math::pose_from_plan(&trained_assets.world_from_object);
+            world_from_real.inverse() * world_from_trained
+        };
         let flow = FlowPoints::sample(
             scene.part_surface(),
             trained.train.reward.flow_points as usize,
         );
         Ok(Perception {
             trained: scene,
-            real_from_trained: world_from_real.inverse() * world_from_trained,
+            real_from_trained,
             trained_centroid: flow.centroid,
             noise,
         })

@@ -159,3 +159,45 @@ pub fn joint_value(
         frame1_from_frame2.translation.x
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reason(result: Result<UrdfSource, BuildError>) -> String {
+        match result {
+            Err(BuildError::Urdf { reason, .. }) => reason,
+            Err(other) => panic!("not a URDF error: {other}"),
+            Ok(_) => panic!("accepted"),
+        }
+    }
+
+    #[test]
+    fn a_urdf_over_the_size_limit_is_refused_before_it_is_read() {
+        let dir = tempfile::TempDir::new().unwrap();
+        let file = std::fs::File::create(dir.path().join("huge.urdf")).unwrap();
+        // Sparse: no disk is used, and nothing is read.
+        file.set_len(zerobot_compiler::inputs::MAX_INPUT_BYTES + 1)
+            .unwrap();
+        let reason = reason(read_urdf("huge.urdf", dir.path()));
+        assert!(reason.contains("larger than the limit"), "{reason}");
+    }
+
+    #[test]
+    fn a_broken_urdf_is_an_error_not_a_panic() {
+        let dir = tempfile::TempDir::new().unwrap();
+        for (name, text) in [
+            ("empty.urdf", ""),
+            ("binary.urdf", "\u{0}\u{1}<robot"),
+            ("unclosed.urdf", "<robot name=\"r\"><link name=\"a\">"),
+            (
+                "bad_number.urdf",
+                "<robot name=\"r\"><link name=\"a\"><inertial><mass value=\"x\"/></inertial></link></robot>",
+            ),
+        ] {
+            std::fs::write(dir.path().join(name), text).unwrap();
+            let reason = reason(read_urdf(name, dir.path()));
+            assert!(!reason.is_empty(), "{name}");
+        }
+    }
+}

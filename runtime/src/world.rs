@@ -21,7 +21,7 @@ use std::sync::Arc;
 
 use rapier3d::math::{Pose, Vector};
 use rapier3d::prelude::*;
-use zerobot_compiler::plan::{SimConfig, TrainConfig};
+use zerobot_compiler::plan::{LinkGeometry, SimConfig, TrainConfig};
 
 use crate::articulation::{ArticulationHandles, ArticulationModel};
 use crate::error::BuildError;
@@ -200,8 +200,19 @@ impl Scene {
         }
         let articulation = match &sim.articulation {
             Some(a) => {
-                let model =
-                    ArticulationModel::load(a, &config.base_dir, object_body.friction as f32)?;
+                let parts = match (a.geometry, &object_body.assets) {
+                    (LinkGeometry::Urdf, _) => None,
+                    (LinkGeometry::Fitted, Some(assets)) if !assets.links.is_empty() => {
+                        Some((assets.links.as_slice(), config.plan_dir.as_path()))
+                    }
+                    (LinkGeometry::Fitted, _) => return Err(BuildError::MissingLinkParts),
+                };
+                let model = ArticulationModel::load(
+                    a,
+                    &config.base_dir,
+                    object_body.friction as f32,
+                    parts,
+                )?;
                 world_from_object = model.links[model.root].world_from_link_at_rest;
                 Some(model)
             }

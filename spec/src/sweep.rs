@@ -150,12 +150,12 @@ pub struct ExecutorSpec {
     /// Runs trained at once (on Slurm: array tasks running at once, `--array=…%jobs`).
     /// Default 1 locally, no limit on Slurm.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 1024))]
     pub jobs: Option<Sp<u32>>,
     /// Threads each run may use (on Slurm: `--cpus-per-task`). Default: the machine's cores
     /// divided by `jobs` locally, 2 on Slurm.
     #[serde(default)]
-    #[schemars(range(min = 1))]
+    #[schemars(range(min = 1, max = 1024))]
     pub threads_per_job: Option<Sp<u32>>,
     /// Slurm only: the partition (`--partition`).
     #[serde(default)]

@@ -12,7 +12,7 @@ pub struct BenchSimArgs {
     /// Task files. Default: every tasks/*.yaml.
     pub tasks: Vec<PathBuf>,
     /// Thread counts to measure, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    #[arg(long, value_delimiter = ',', default_value = "1,2", value_parser = crate::commands::threads_flag)]
     pub threads: Vec<usize>,
     #[arg(long, default_value_t = 256, value_parser = crate::commands::envs_flag)]
     pub envs: usize,

@@ -157,3 +157,16 @@ pub(crate) fn check_memory(
         }
     }
 }
+
+/// The most threads (or jobs at once) one flag asks for.
+pub const MAX_THREADS: usize = 1024;
+
+/// `--threads`, `--jobs`: a whole number from 1 to [`MAX_THREADS`].
+pub(crate) fn threads_flag(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if (1..=MAX_THREADS).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "must be a whole number from 1 to {MAX_THREADS}, not `{text}`"
+        )),
+    }
+}

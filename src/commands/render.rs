@@ -23,7 +23,8 @@ pub struct RenderArgs {
     /// Directory for the plan and assets. Default: build/<task name>.
     #[arg(long)]
     pub build_dir: Option<PathBuf>,
-    /// Skip the real2sim stage: only an articulated scene (drawn from its URDF) renders then.
+    /// Skip the real2sim stage: only an articulated scene built from its URDF's meshes
+    /// (`articulation.geometry: urdf`) renders then.
     #[arg(long)]
     pub no_assets: bool,
     #[command(flatten)]

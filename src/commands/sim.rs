@@ -41,7 +41,8 @@ pub struct SimArgs {
     /// Output directory for the plan and assets. Default: build/<task name>.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Skip the real2sim stage: only an articulated scene (built from its URDF) simulates then.
+    /// Skip the real2sim stage: only an articulated scene built from its URDF's meshes
+    /// (`articulation.geometry: urdf`) simulates then.
     #[arg(long)]
     pub no_assets: bool,
     #[command(flatten)]

@@ -20,11 +20,11 @@ pub struct SweepArgs {
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Runs at once (default: the sweep file's `executor.jobs`, else 1).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::commands::threads_flag)]
     pub jobs: Option<usize>,
     /// Threads per run (default: the sweep file's `executor.threads_per_job`, else the
     /// machine's cores / jobs).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::commands::threads_flag)]
     pub threads: Option<usize>,
     /// List the cells and what is done, run nothing.
     #[arg(long)]
@@ -51,7 +51,7 @@ pub enum SweepAction {
         /// The cell's id, `<group>/<task>-<variant>-s<seed>`.
         #[arg(long)]
         cell: String,
-        #[arg(long)]
+        #[arg(long, value_parser = crate::commands::threads_flag)]
         threads: Option<usize>,
     },
     /// Done / running / pending / failed per cell (from the results, the locks and Slurm's

@@ -63,7 +63,8 @@ pub struct TrainArgs {
     /// the horizon with success judged at its last step (`horizon`: the policy learns to stay).
     #[arg(long, value_enum, default_value_t = EpisodeEndArg::Success)]
     pub episode_end: EpisodeEndArg,
-    /// Skip the real2sim stage: only an articulated scene (built from its URDF) trains then.
+    /// Skip the real2sim stage: only an articulated scene built from its URDF's meshes
+    /// (`articulation.geometry: urdf`) trains then.
     #[arg(long, conflicts_with = "resume")]
     pub no_assets: bool,
     #[command(flatten)]

@@ -11,6 +11,7 @@ pub mod icp;
 mod kdtree;
 pub mod library;
 pub mod metrics;
+pub mod parts;
 pub mod poisson;
 pub mod reach;
 pub mod render;

@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use super::parts::{MAX_JOINT_DISTANCE_M, PartProblem, split_links};
 use super::reach::{ReachReport, check_reach};
 
 use serde::{Deserialize, Serialize};
@@ -13,7 +14,7 @@ use zerobot_spec::{Diagnostic, Span, TaskFile};
 use super::clean::{MeshReport, clean_mesh};
 use super::cloud::{ObservedDepth, PointCloud, back_project};
 use super::decimate::{DECIMATE_ABOVE, DECIMATE_TARGET, decimate};
-use super::decompose::{convex_decomposition, write_hulls};
+use super::decompose::{convex_decomposition, read_hulls, write_hulls};
 use super::generator::{ENV_VAR as GENERATOR_ENV_VAR, GeneratorError, find_setting, generate};
 use super::icp::{AlignOptions, align_in_view};
 use super::library::{load_library, rank_by_similarity, same_object};
@@ -24,7 +25,7 @@ use super::transform::Similarity;
 use crate::inputs::image::{load_depth, load_mask};
 use crate::inputs::mesh::{TriMesh, load_mesh};
 use crate::math::{clean_zero, wxyz};
-use crate::plan::{ObjectAssets, ObjectMesh, Plan, Pose, ViewConfig};
+use crate::plan::{LinkAsset, LinkGeometry, ObjectAssets, ObjectMesh, Plan, Pose, ViewConfig};
 
 /// Bumped when the stage's outputs change for the same inputs (invalidates every cache).
 pub const STAGE_VERSION: u32 = 6;
@@ -207,8 +208,17 @@ pub fn run_stage(plan: &mut Plan, input: &StageInput) -> Result<Staged, Vec<Diag
             None => (None, None),
         };
         let asset_dir = fitted.dir.clone();
+        let links = match link_parts(plan, input, &mesh_in_world, &fitted, &fitted.cached.source) {
+            Ok(links) => links,
+            Err(mut found) => {
+                problems.append(&mut found);
+                Vec::new()
+            }
+        };
         for &user in users {
-            plan.variants[user].sim.object.assets = Some(fitted.cached.assets.clone());
+            let mut assets = fitted.cached.assets.clone();
+            assets.links = links.clone();
+            plan.variants[user].sim.object.assets = Some(assets);
         }
         reports.push(MeshVariantReport {
             variants: users
@@ -242,6 +252,149 @@ pub fn run_stage(plan: &mut Plan, input: &StageInput) -> Result<Staged, Vec<Diag
     } else {
         Err(problems)
     }
+}
+
+/// An articulated object built from the fitted mesh (`geometry: fitted`): the mesh cut into its
+/// links by the task's segmentation, each part written next to the fit in its link's frame.
+/// Nothing for other tasks.
+fn link_parts(
+    plan: &Plan,
+    input: &StageInput,
+    mesh_in_world: &TriMesh,
+    fitted: &Fitted,
+    source: &str,
+) -> Result<Vec<LinkAsset>, Vec<Diagnostic>> {
+    let Some(articulation) = plan
+        .variants
+        .first()
+        .and_then(|v| v.sim.articulation.as_ref())
+        .filter(|a| a.geometry == LinkGeometry::Fitted)
+    else {
+        return Ok(Vec::new());
+    };
+    let spans: Vec<(Span, Span)> = input
+        .task
+        .articulation
+        .as_ref()
+        .and_then(|a| a.segmentation.as_ref())
+        .map(|s| {
+            s.value
+                .iter()
+                .map(|r| (r.link.span, r.region.span))
+                .collect()
+        })
+        .unwrap_or_default();
+    let span_of = |index: usize| spans.get(index).map_or(Span::default(), |s| s.1);
+    let regions = &articulation.segmentation;
+    let parts = split_links(
+        mesh_in_world,
+        &articulation.world_from_base,
+        &articulation.root_link,
+        regions,
+    )
+    .map_err(|found| {
+        found
+            .into_iter()
+            .map(|problem| match problem {
+                PartProblem::Empty { index } => Diagnostic::new(
+                    "compiler::segmentation_empty",
+                    span_of(index),
+                    format!(
+                        "the region of `{}` holds none of the {source} mesh's triangles",
+                        regions[index].link
+                    ),
+                )
+                .label("empty region")
+                .help("the box is in the root link's frame (the frame `world_from_base` places), with the object as the view shows it: move or grow it over the link"),
+                PartProblem::Overlap { index, other, triangles } => Diagnostic::new(
+                    "compiler::segmentation_overlap",
+                    span_of(index),
+                    format!(
+                        "the regions of `{}` and `{}` share {triangles} of the {source} mesh's triangles",
+                        regions[index].link, regions[other].link
+                    ),
+                )
+                .label("overlaps another region")
+                .related(span_of(other), "this region")
+                .help("each triangle belongs to one link: make the boxes disjoint"),
+                PartProblem::MissesJoint { index, distance } => Diagnostic::new(
+                    "compiler::segmentation_misses_joint",
+                    span_of(index),
+                    format!(
+                        "the part of `{}` cut from the {source} mesh comes no nearer than {:.0} mm to its joint's axis",
+                        regions[index].link,
+                        distance * 1000.0
+                    ),
+                )
+                .label("region away from the joint")
+                .help(format!(
+                    "a link turns about its joint: its region must reach the joint (within {:.0} mm); check the box against the URDF's joint origin",
+                    MAX_JOINT_DISTANCE_M * 1000.0
+                )),
+            })
+            .collect::<Vec<_>>()
+    })?;
+    let mut assets = Vec::with_capacity(parts.len());
+    for part in parts {
+        let path = fitted.dir.join(format!("link_{}.obj", part.link));
+        let text = obj_text(
+            &part.mesh,
+            &format!("{source}, link `{}` in its frame", part.link),
+        );
+        write_atomic(&path, text.as_bytes()).map_err(|e| {
+            vec![
+                Diagnostic::new(
+                    "compiler::build_write",
+                    Span::default(),
+                    format!("cannot write {}: {e}", path.display()),
+                )
+                .help("check the output directory"),
+            ]
+        })?;
+        let moving = part.link != articulation.root_link;
+        let hulls = if moving {
+            let max_hulls = plan.variants[0].sim.object.max_convex_hulls;
+            let hulls_path = fitted.dir.join(format!("link_{}.hulls.txt", part.link));
+            part_hulls(&part.mesh, &text, &hulls_path, max_hulls).map_err(|reason| {
+                let index = regions
+                    .iter()
+                    .position(|r| r.link == part.link)
+                    .unwrap_or(0);
+                vec![Diagnostic::new(
+                    "compiler::decomposition_failed",
+                    span_of(index),
+                    format!("the part of `{}` cut from the {source} mesh: {reason}", part.link),
+                )
+                .label("this link's part")
+                .help("the region must hold a solid piece of the mesh (not a few stray triangles)")]
+            })?;
+            relative(input.out_dir, &hulls_path)
+        } else {
+            String::new()
+        };
+        assets.push(LinkAsset {
+            link: part.link,
+            mesh: relative(input.out_dir, &path),
+            hulls,
+            triangles: part.mesh.triangles.len(),
+        });
+    }
+    Ok(assets)
+}
+
+/// The convex decomposition of a moving link's part, cached next to it by the part's content.
+fn part_hulls(mesh: &TriMesh, obj: &str, path: &Path, max_hulls: u32) -> Result<(), String> {
+    let key = blake3::hash(format!("{obj}\n{max_hulls}").as_bytes())
+        .to_hex()
+        .to_string();
+    let key_path = path.with_extension("key");
+    if std::fs::read_to_string(&key_path).is_ok_and(|k| k == key) && read_hulls(path).is_ok() {
+        return Ok(());
+    }
+    let hulls = convex_decomposition(mesh, max_hulls).map_err(|e| e.to_string())?;
+    write_hulls(path, &hulls).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    write_atomic(&key_path, key.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", key_path.display()))
 }
 
 /// What the stage built: a report per fitted mesh source, and warnings about the task that do
@@ -735,6 +888,7 @@ fn fit_source(
             fitness,
             rmse,
             cache_key: key.clone(),
+            links: Vec::new(),
         },
         runner_up_gap,
         hulls: hulls.len(),

@@ -95,6 +95,7 @@ pub fn sim_config(object: &str, world_from_object: Pose, mass: f64) -> SimConfig
                 fitness: 1.0,
                 rmse: 0.0,
                 cache_key: String::new(),
+                links: Vec::new(),
             }),
         },
         view: None,
@@ -204,6 +205,9 @@ pub fn open_microwave() -> EnvConfig {
             quat_wxyz: [1.0, 0.0, 0.0, 0.0],
         },
         fixed_base: true,
+        root_link: "body".into(),
+        geometry: zerobot_compiler::plan::LinkGeometry::Urdf,
+        segmentation: Vec::new(),
     });
     let success = SuccessConfig {
         joint_at_least: Some(60f64.to_radians()),
