@@ -54,8 +54,18 @@ fn each_variant_simulates_its_own_fitted_parts_and_the_door_turns_about_the_hing
         let context = EnvContext::new(&config).expect("scene");
         let model = context.scene.articulation.as_ref().expect("articulated");
         let door_link = &model.links[model.tracked_link];
-        // The door collides with its fitted part's hulls, not the URDF's door.obj.
+        // The door collides with its fitted part's hulls, not the URDF's door.obj; the body
+        // with its part's hulls too: solid, not a hollow shell a contact could be teleported into.
         assert!(door_link.shapes.len() > 1, "{variant}");
+        for link in &model.links {
+            assert!(
+                link.shapes
+                    .iter()
+                    .all(|(_, s)| s.as_convex_polyhedron().is_some()),
+                "{variant}: `{}` collides with convex hulls only",
+                link.name
+            );
+        }
         let mut env = Env::new(&context, 0);
         let handles = env.world.articulation.clone().expect("handles");
         let base = handles.links[model.root];

@@ -268,8 +268,7 @@ pub struct LinkAsset {
     pub link: String,
     /// OBJ, metres, in the link's frame (relative to the plan's directory).
     pub mesh: String,
-    /// The part's convex decomposition (link frame), what a moving link collides with; empty
-    /// for the fixed root, which collides with its exact triangles.
+    /// The part's convex decomposition (link frame), what the link collides with.
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub hulls: String,
     pub triangles: usize,

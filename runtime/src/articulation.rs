@@ -60,9 +60,11 @@ pub struct ArticulationModel {
     pub friction: f32,
 }
 
-/// A link's collision shapes from its part of the fitted mesh (link frame): the exact triangles
-/// for a fixed link, the part's convex decomposition (else one hull per connected component)
-/// for a moving one.
+/// A link's collision shapes from its part of the fitted mesh (link frame): the part's convex
+/// decomposition, for the fixed root too. A cut part is an open shell: as exact triangles the
+/// body would be hollow behind its door, and contacts teleported inside it would push the door
+/// open from within; the hulls make it solid, as the real object is. Without a decomposition,
+/// the exact triangles (fixed) or one hull per connected component (moving).
 fn part_shapes(
     part: &LinkAsset,
     plan_dir: &Path,
@@ -71,8 +73,7 @@ fn part_shapes(
     let path = plan_dir.join(&part.mesh);
     let mesh = crate::shapes::Mesh::load(&path, 1.0)?;
     let shapes: Vec<SharedShape> = match mesh_use {
-        MeshUse::TriMesh => vec![mesh.trimesh(&path)?],
-        MeshUse::ConvexComponents if !part.hulls.is_empty() => {
+        _ if !part.hulls.is_empty() => {
             let hulls_path = plan_dir.join(&part.hulls);
             read_hulls(&hulls_path)
                 .map_err(|e| BuildError::Mesh {
@@ -90,6 +91,7 @@ fn part_shapes(
                 })
                 .collect()
         }
+        MeshUse::TriMesh => vec![mesh.trimesh(&path)?],
         MeshUse::ConvexComponents => mesh.component_hulls(),
     };
     if shapes.is_empty() {

@@ -8,9 +8,8 @@
 //! unseen bottom reaches into the table does not grind on it. Each part is written in its link's
 //! frame (from the URDF's joint origins, the root placed at `world_from_base`).
 //!
-//! The cut leaves the parts open where they were joined. The simulator closes them: a moving
-//! link collides as the convex hulls of its part's connected components, a fixed root as its
-//! exact triangles (an open cavity stays open), so no cap is needed for the physics.
+//! The cut leaves the parts open where they were joined. The stage decomposes each part into
+//! convex hulls, which close it: the links collide with those, so no cap is needed.
 
 use nalgebra::{Point3, Vector3};
 

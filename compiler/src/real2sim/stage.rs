@@ -351,8 +351,7 @@ fn link_parts(
                 .help("check the output directory"),
             ]
         })?;
-        let moving = part.link != articulation.root_link;
-        let hulls = if moving {
+        let hulls = {
             let max_hulls = plan.variants[0].sim.object.max_convex_hulls;
             let hulls_path = fitted.dir.join(format!("link_{}.hulls.txt", part.link));
             part_hulls(&part.mesh, &text, &hulls_path, max_hulls).map_err(|reason| {
@@ -369,8 +368,6 @@ fn link_parts(
                 .help("the region must hold a solid piece of the mesh (not a few stray triangles)")]
             })?;
             relative(input.out_dir, &hulls_path)
-        } else {
-            String::new()
         };
         assets.push(LinkAsset {
             link: part.link,
