@@ -214,3 +214,36 @@ fn a_policy_trained_on_the_generated_parts_is_evaluated_on_the_oracle_parts() {
     let result: serde_json::Value = serde_json::from_slice(&eval.stdout).unwrap();
     assert_eq!(result["episodes"], 2, "{result}");
 }
+
+#[test]
+fn perceived_through_its_own_parts_the_oracle_sees_exactly_its_own_world() {
+    use zerobot_runtime::transfer::{Perception, TrackingNoise};
+    let out = tempfile::TempDir::new().unwrap();
+    let plan = compiled(out.path());
+    let oracle = EnvConfig::from_plan(&plan, out.path(), "oracle_mesh").expect("config");
+    let own = EnvContext::new(&oracle).expect("scene");
+    let perception =
+        Perception::new(&oracle, &oracle, TrackingNoise::default()).expect("perception");
+    let transfer = EnvContext::transfer(&oracle, perception).expect("transfer scene");
+    for seed in [0, 3, 11] {
+        let a = Env::new(&own, seed);
+        let b = Env::new(&transfer, seed);
+        assert_eq!(
+            a.state(&own),
+            b.state(&transfer),
+            "seed {seed}: the state vector"
+        );
+        // The residual's goal-flow vector points to the door's goal in both (it pointed to the
+        // body's goal, the object's, in the transfer world).
+        let (ta, ra) = a.goal_flow_vector(&own);
+        let (tb, rb) = b.goal_flow_vector(&transfer);
+        assert!(
+            (ta - tb).length() < 1e-6 && (ra - rb).length() < 1e-6,
+            "seed {seed}"
+        );
+        assert!(
+            ra.length() > 0.5,
+            "seed {seed}: the door still has to turn, {ra}"
+        );
+    }
+}

@@ -108,9 +108,12 @@ pub struct Episode {
     pub world_from_goal: Pose,
     /// Where the scene's part (the object, or the tracked link) should go: the flow's goal.
     pub world_from_part_goal: Pose,
-    /// The goal as the policy perceives it: the trained mesh's goal pose in the transfer
-    /// evaluation, else `world_from_part_goal`.
+    /// The part's goal as the policy perceives it (what its goal-flow vector points to): the
+    /// trained mesh's part goal in the transfer evaluation, else `world_from_part_goal`.
     pub world_from_perceived_goal: Pose,
+    /// The object's goal as the state vector shows it: the trained mesh's goal pose in the
+    /// transfer evaluation, else `world_from_goal`.
+    pub world_from_perceived_object_goal: Pose,
     pub initial_com_height: f32,
     /// The tracker's noise stream and its current error (transfer evaluation only).
     pub tracker: SplitMix64,
@@ -251,11 +254,14 @@ impl Env {
             },
             world_from_goal,
             world_from_part_goal,
+            // An articulated part's goal is its link's at the goal joint value: the same
+            // kinematics in both worlds, so the same function of the perceived object goal.
             world_from_perceived_goal: if context.perception.is_some() {
-                world_from_perceived_goal
+                world.part_goal(scene, world_from_perceived_goal)
             } else {
                 world_from_part_goal
             },
+            world_from_perceived_object_goal: world_from_perceived_goal,
             initial_com_height: world.object_com(scene).z,
             tracker,
             tracking_error,
@@ -483,10 +489,7 @@ impl Env {
                 .get(self.world.gripper.palm)
                 .map_or(Rotation::IDENTITY, |b| *b.rotation()),
             closed: self.episode.command.closed,
-            world_from_goal: match &context.perception {
-                Some(_) => self.episode.world_from_perceived_goal,
-                None => self.episode.world_from_goal,
-            },
+            world_from_goal: self.episode.world_from_perceived_object_goal,
             joint,
             world_from_tracked_link,
         }
