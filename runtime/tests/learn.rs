@@ -238,7 +238,7 @@ fn a_resumed_run_repeats_the_next_update_exactly() {
         max_iterations: None,
         envs: Some(4),
         threads: Some(1),
-        progress: false,
+        progress: Default::default(),
         stopping: Default::default(),
         episode_end: Default::default(),
     };
@@ -385,7 +385,7 @@ fn tiny_options(max_iterations: Option<u64>) -> TrainOptions {
         max_iterations,
         envs: None,
         threads: Some(1),
-        progress: false,
+        progress: Default::default(),
         stopping: Default::default(),
         episode_end: Default::default(),
     }

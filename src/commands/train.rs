@@ -63,6 +63,9 @@ pub struct TrainArgs {
     /// the horizon with success judged at its last step (`horizon`: the policy learns to stay).
     #[arg(long, value_enum, default_value_t = EpisodeEndArg::Success)]
     pub episode_end: EpisodeEndArg,
+    /// No progress display (by default a live bar on a terminal, a line every 5 s in a log).
+    #[arg(long, short)]
+    pub quiet: bool,
     /// Skip the real2sim stage: only an articulated scene built from its URDF's meshes
     /// (`articulation.geometry: urdf`) trains then.
     #[arg(long, conflicts_with = "resume")]
@@ -312,13 +315,15 @@ pub fn train(args: &TrainArgs) -> ExitCode {
             return code;
         }
     }
+    let progress =
+        crate::progress::TrainProgress::new(crate::progress::Mode::for_stderr(args.quiet));
     let options = TrainOptions {
         seed: info.seed,
         time_limit_s: info.time_limit_s,
         max_iterations: args.max_iterations,
         envs: args.envs.or(info.envs),
         threads: None,
-        progress: true,
+        progress: progress.sink(),
         stopping: Default::default(),
         episode_end: if info.to_horizon {
             EpisodeEnd::AtHorizon
@@ -340,7 +345,9 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         info.time_limit_s,
         run_dir.display()
     );
-    let outcome = match trainer.run(&options) {
+    let outcome = trainer.run(&options);
+    progress.finish();
+    let outcome = match outcome {
         Ok(o) => o,
         Err(e) => return fail(e),
     };

@@ -313,13 +313,17 @@ pub fn run_cell(
                 .map_err(|e| format!("this cell does not fit in memory: {e}"))?;
         }
     }
+    let progress = crate::progress::TrainProgress::new(crate::progress::Mode::Lines(
+        std::time::Duration::from_secs(10),
+    ));
     let options = TrainOptions {
         seed: info.seed,
         time_limit_s: info.time_limit_s,
         max_iterations: None,
         envs: info.envs,
         threads,
-        progress: false,
+        // Into the cell's log: a line every 10 s.
+        progress: progress.sink(),
         stopping: stopping_of(cell),
         episode_end: if info.to_horizon {
             EpisodeEnd::AtHorizon
@@ -341,7 +345,9 @@ pub fn run_cell(
             info.time_limit_s,
             if resume { ", resumed" } else { "" }
         );
-        let outcome = trainer.run(&options).map_err(|e| e.to_string())?;
+        let outcome = trainer.run(&options).map_err(|e| e.to_string());
+        progress.finish();
+        let outcome = outcome?;
         eprintln!(
             "trained: reached {} after {} iterations, {:.1} s",
             outcome.reached_threshold, outcome.iterations, outcome.wall_s

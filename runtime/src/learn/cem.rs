@@ -32,8 +32,9 @@ use crate::error::{BuildError, EnvError};
 use crate::learn::episodes::Learner;
 use crate::learn::eval::{EVAL_SEED_BASE, EvalResult, eval_seeds, result_of};
 use crate::learn::train::{
-    EVAL_EVERY, EVAL_WINDOW, SUCCESS_WINDOW, TrainError, TrainOptions, TrainOutcome,
-    checkpoint_dir, io, open_metrics, push_outcomes, success_share, write_atomic,
+    EVAL_EVERY, EVAL_WINDOW, IterationProgress, ProgressDetail, SUCCESS_WINDOW, TrainError,
+    TrainOptions, TrainOutcome, checkpoint_dir, io, open_metrics, push_outcomes, success_share,
+    write_atomic,
 };
 use crate::math::SplitMix64;
 use crate::world::EnvConfig;
@@ -354,17 +355,25 @@ impl CemTrainer {
                     .state
                     .greedy_success_rate()
                     .is_some_and(|r| r >= threshold);
-            if options.progress {
-                progress_line(&self.state, options.time_limit_s, threshold);
-            }
+            let s = &self.state;
+            options.progress.report(&IterationProgress {
+                iteration: s.iteration,
+                wall_s: s.wall_s,
+                time_limit_s: options.time_limit_s,
+                env_steps: s.env_steps,
+                success_rate: s.window_success_rate(),
+                stopping_rate: s.greedy_success_rate(),
+                threshold,
+                detail: ProgressDetail::Cem {
+                    mean_std: s.std.iter().map(|&x| f64::from(x)).sum::<f64>()
+                        / s.std.len().max(1) as f64,
+                },
+            });
             if self.state.iteration.is_multiple_of(every) || reached {
                 self.checkpoint()?;
             }
         }
         self.checkpoint()?;
-        if options.progress {
-            eprintln!();
-        }
         Ok(TrainOutcome {
             iterations: self.state.iteration,
             env_steps: self.state.env_steps,
@@ -373,27 +382,6 @@ impl CemTrainer {
             reached_threshold: reached,
         })
     }
-}
-
-fn progress_line(s: &CemState, limit: f64, threshold: f64) {
-    let greedy = s
-        .greedy_success_rate()
-        .map_or("  –  ".to_string(), |g| format!("{:>5.1}%", g * 100.0));
-    let width = 24usize;
-    let filled = ((s.wall_s / limit.max(1e-9)).clamp(0.0, 1.0) * width as f64) as usize;
-    let bar: String = "█".repeat(filled) + &"·".repeat(width - filled);
-    let mean_std = s.std.iter().map(|&x| f64::from(x)).sum::<f64>() / s.std.len().max(1) as f64;
-    eprint!(
-        "\r{bar} {:>6.1}/{:.0} s  it {:>4}  {:>9} steps  population success {:>5.1}%  open-loop {} (goal {:.0}%)  σ {:.3}   ",
-        s.wall_s,
-        limit,
-        s.iteration,
-        s.env_steps,
-        s.window_success_rate() * 100.0,
-        greedy,
-        threshold * 100.0,
-        mean_std,
-    );
 }
 
 /// The learner a CEM run steps: one env per population member (or `envs`).

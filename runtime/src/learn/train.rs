@@ -72,10 +72,84 @@ pub struct TrainOptions {
     /// Envs instead of the plan's `train.envs` (tests).
     pub envs: Option<usize>,
     pub threads: Option<usize>,
-    /// Print a progress line per iteration on stderr.
-    pub progress: bool,
+    /// Where each iteration's figures go (the library prints nothing itself).
+    pub progress: ProgressSink,
     pub stopping: Stopping,
     pub episode_end: EpisodeEnd,
+}
+
+/// One training iteration's figures, for whoever shows progress: the binary draws a bar on a
+/// terminal and writes plain lines into a log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IterationProgress {
+    pub iteration: u64,
+    /// Training seconds so far (checkpoint evaluations not counted).
+    pub wall_s: f64,
+    pub time_limit_s: f64,
+    pub env_steps: u64,
+    /// The training window's success: PPO's sampling policy, CEM's population.
+    pub success_rate: f64,
+    /// The stopping rule's success (PPO greedy, CEM open-loop), once it has been evaluated.
+    pub stopping_rate: Option<f64>,
+    pub threshold: f64,
+    pub detail: ProgressDetail,
+}
+
+/// What else an iteration reports, by algorithm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ProgressDetail {
+    Ppo {
+        mean_return: f64,
+        /// Share of the sampled contact candidates that were valid.
+        valid_contacts: f64,
+    },
+    Cem {
+        /// Mean standard deviation of the sequence distribution.
+        mean_std: f64,
+    },
+}
+
+/// A callback that receives each iteration's figures.
+pub type ProgressCallback = std::sync::Arc<dyn Fn(&IterationProgress) + Send + Sync>;
+
+/// Where a trainer reports its iterations: nowhere, or a callback.
+#[derive(Clone, Default)]
+pub struct ProgressSink(Option<ProgressCallback>);
+
+impl ProgressSink {
+    pub fn new(report: impl Fn(&IterationProgress) + Send + Sync + 'static) -> Self {
+        ProgressSink(Some(std::sync::Arc::new(report)))
+    }
+
+    pub fn none() -> Self {
+        ProgressSink(None)
+    }
+
+    pub fn report(&self, progress: &IterationProgress) {
+        if let Some(report) = &self.0 {
+            report(progress);
+        }
+    }
+}
+
+impl std::fmt::Debug for ProgressSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() {
+            "ProgressSink(callback)"
+        } else {
+            "ProgressSink(none)"
+        })
+    }
+}
+
+impl PartialEq for ProgressSink {
+    fn eq(&self, other: &Self) -> bool {
+        match (&self.0, &other.0) {
+            (None, None) => true,
+            (Some(a), Some(b)) => std::sync::Arc::ptr_eq(a, b),
+            _ => false,
+        }
+    }
 }
 
 /// When a training episode ends.
@@ -604,22 +678,24 @@ impl Trainer {
             writeln!(metrics, "{}", m.csv()).map_err(io("write", &metrics_path))?;
             metrics.flush().map_err(io("write", &metrics_path))?;
             reached = m.eval_success_rate.is_some_and(|r| r >= threshold);
-            if options.progress {
-                progress_line(
-                    &m,
-                    stopping_rate(&self.state),
-                    options.time_limit_s,
-                    threshold,
-                );
-            }
+            options.progress.report(&IterationProgress {
+                iteration: m.iteration,
+                wall_s: m.wall_s,
+                time_limit_s: options.time_limit_s,
+                env_steps: m.env_steps,
+                success_rate: m.window_success_rate,
+                stopping_rate: stopping_rate(&self.state),
+                threshold,
+                detail: ProgressDetail::Ppo {
+                    mean_return: m.mean_return,
+                    valid_contacts: m.candidates_valid as f64 / m.candidates_sampled.max(1) as f64,
+                },
+            });
             if self.state.iteration.is_multiple_of(every) || reached {
                 self.checkpoint()?;
             }
         }
         self.checkpoint()?;
-        if options.progress {
-            eprintln!();
-        }
         Ok(TrainOutcome {
             iterations: self.state.iteration,
             env_steps: self.state.env_steps,
@@ -675,25 +751,6 @@ impl AnyTrainer {
             AnyTrainer::Cem(t) => t.run(options),
         }
     }
-}
-
-fn progress_line(m: &IterationMetrics, greedy: Option<f64>, limit: f64, threshold: f64) {
-    let greedy = greedy.map_or("  –  ".to_string(), |g| format!("{:>5.1}%", g * 100.0));
-    let width = 24usize;
-    let filled = ((m.wall_s / limit.max(1e-9)).clamp(0.0, 1.0) * width as f64) as usize;
-    let bar: String = "█".repeat(filled) + &"·".repeat(width - filled);
-    eprint!(
-        "\r{bar} {:>6.1}/{:.0} s  it {:>4}  {:>9} steps  success {:>5.1}%  greedy {} (goal {:.0}%)  return {:>8.3}  valid {:>5.1}%   ",
-        m.wall_s,
-        limit,
-        m.iteration,
-        m.env_steps,
-        m.window_success_rate * 100.0,
-        greedy,
-        threshold * 100.0,
-        m.mean_return,
-        100.0 * m.candidates_valid as f64 / m.candidates_sampled.max(1) as f64,
-    );
 }
 
 /// Opens `metrics.csv` for appending after keeping its header and the rows of iterations up to
