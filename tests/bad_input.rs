@@ -453,6 +453,12 @@ proptest! {
     #![proptest_config(ProptestConfig {
         cases: 10,
         failure_persistence: None,
+        // The same cases on every run, unless PROPTEST_RNG_SEED asks for others.
+        rng_seed: if std::env::var_os("PROPTEST_RNG_SEED").is_some() {
+            ProptestConfig::default().rng_seed
+        } else {
+            proptest::test_runner::RngSeed::Fixed(0x2026_1216)
+        },
         ..ProptestConfig::default()
     })]
 
