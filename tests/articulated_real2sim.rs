@@ -1,13 +1,14 @@
 //! Articulated real2sim: open_microwave's links are its fitted meshes cut by the task's
 //! segmentation, and the door cut from each mesh turns about the hinge the URDF gives.
 
+mod common;
+
 use std::path::Path;
 
+use common::{ROOT, TaskCopy, stderr, tiny_run, zerobot};
 use zerobot_compiler::{CompileOptions, build_assets, compile_file, write_plan};
 use zerobot_runtime::env::{Env, EnvContext};
 use zerobot_runtime::{EnvConfig, Vector};
-
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 fn compiled(out: &Path) -> zerobot_compiler::Plan {
     let task = Path::new(ROOT).join("tasks/open_microwave.yaml");
@@ -126,7 +127,7 @@ fn each_variant_simulates_its_own_fitted_parts_and_the_door_turns_about_the_hing
 
 #[test]
 fn a_segmentation_that_misses_the_door_is_a_located_error() {
-    let task = std::fs::read_to_string(Path::new(ROOT).join("tasks/open_microwave.yaml")).unwrap();
+    let task = common::task("open_microwave");
     let line = "      box: {center: [-0.27, -0.04, 0.0], size: [0.084, 0.25, 0.27]}";
     assert!(task.contains(line));
     for (name, replacement, code) in [
@@ -142,18 +143,17 @@ fn a_segmentation_that_misses_the_door_is_a_located_error() {
             "compiler::segmentation_misses_joint",
         ),
     ] {
-        let path = Path::new(ROOT).join(format!("tasks/_exp_test_seg_{name}.yaml"));
-        std::fs::write(&path, task.replace(line, replacement)).unwrap();
+        let copy = TaskCopy::new(&format!("seg_{name}"), &task.replace(line, replacement));
         let out = tempfile::TempDir::new().unwrap();
         let result = compile_file(
-            &path,
+            &copy.0,
             &CompileOptions {
                 plan_dir: Some(out.path().to_path_buf()),
                 ..CompileOptions::default()
             },
         )
         .and_then(|mut c| build_assets(&mut c, out.path()).map(|_| c));
-        let _ = std::fs::remove_file(&path);
+        drop(copy);
         match result {
             Err(zerobot_compiler::CompileError::Invalid { text, diagnostics }) => {
                 let d = &diagnostics[0];
@@ -170,47 +170,21 @@ fn a_segmentation_that_misses_the_door_is_a_located_error() {
 #[test]
 fn a_policy_trained_on_the_generated_parts_is_evaluated_on_the_oracle_parts() {
     let out = tempfile::TempDir::new().unwrap();
-    let run = out.path().join("run");
-    let zerobot = |args: &[&str]| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_zerobot"))
-            .args(args)
-            .current_dir(ROOT)
-            .output()
-            .expect("zerobot runs")
-    };
-    let build = out.path().join("build");
-    let trained = zerobot(&[
-        "train",
-        "tasks/open_microwave.yaml",
-        "--envs",
-        "2",
-        "--max-iterations",
-        "1",
-        "--eval-episodes",
-        "0",
-        "-o",
-        run.to_str().unwrap(),
-        "--build-dir",
-        build.to_str().unwrap(),
-    ]);
-    assert_eq!(
-        trained.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&trained.stderr)
+    let run = tiny_run("tasks/open_microwave.yaml", out.path());
+    let eval = zerobot(
+        &[
+            "eval",
+            run.to_str().unwrap(),
+            "--transfer",
+            "--envs",
+            "2",
+            "--episodes",
+            "1",
+            "--json",
+        ],
+        &[],
     );
-    let eval = zerobot(&[
-        "eval",
-        run.to_str().unwrap(),
-        "--transfer",
-        "--envs",
-        "2",
-        "--episodes",
-        "1",
-        "--json",
-    ]);
-    let stderr = String::from_utf8_lossy(&eval.stderr);
-    assert_eq!(eval.status.code(), Some(0), "{stderr}");
+    assert_eq!(eval.status.code(), Some(0), "{}", stderr(&eval));
     let result: serde_json::Value = serde_json::from_slice(&eval.stdout).unwrap();
     assert_eq!(result["episodes"], 2, "{result}");
 }

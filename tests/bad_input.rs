@@ -2,55 +2,15 @@
 //! memory, plans of another version, and random training/goal/randomize values that must never
 //! panic or abort `compile`, `train` or `sim`.
 //!
-//! Task variants are written next to the library's tasks (their asset paths are relative to the
-//! task file) as `tasks/_exp_test_*.yaml` (ignored by git) and removed afterwards.
+//! Task variants are written next to the library's tasks as `tasks/_exp_test_*.yaml`
+//! (`common::TaskCopy`) and removed afterwards.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
+use std::process::Output;
+
+use common::{TaskCopy, stderr, task, tiny_run, zerobot};
 use proptest::prelude::*;
-
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-/// A task file written for one test, removed when dropped.
-struct TaskCopy(PathBuf);
-
-impl TaskCopy {
-    fn new(name: &str, text: &str) -> Self {
-        let path = Path::new(ROOT)
-            .join("tasks")
-            .join(format!("_exp_test_{name}.yaml"));
-        std::fs::write(&path, text).unwrap();
-        TaskCopy(path)
-    }
-
-    fn arg(&self) -> String {
-        format!("tasks/{}", self.0.file_name().unwrap().to_string_lossy())
-    }
-}
-
-impl Drop for TaskCopy {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-    }
-}
-
-fn zerobot(args: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_zerobot"));
-    command.args(args).current_dir(ROOT);
-    for (key, value) in env {
-        command.env(key, value);
-    }
-    command.output().expect("zerobot runs")
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
-}
-
-fn task(name: &str) -> String {
-    std::fs::read_to_string(Path::new(ROOT).join("tasks").join(format!("{name}.yaml"))).unwrap()
-}
 
 /// `zerobot compile` of `text` into a fresh directory: the exit code and stderr.
 fn compile(name: &str, text: &str) -> (Option<i32>, String) {
@@ -263,34 +223,10 @@ fn flags_over_the_bounds_or_the_memory_limit_are_usage_errors() {
     );
 }
 
-/// A tiny trained run, for the tests of readers of a run directory.
-fn tiny_run(dir: &Path) -> PathBuf {
-    let run = dir.join("run");
-    let output = zerobot(
-        &[
-            "train",
-            "tasks/slide_bowl.yaml",
-            "--envs",
-            "2",
-            "--max-iterations",
-            "1",
-            "--eval-episodes",
-            "0",
-            "-o",
-            run.to_str().unwrap(),
-            "--build-dir",
-            dir.join("build").to_str().unwrap(),
-        ],
-        &[],
-    );
-    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
-    run
-}
-
 #[test]
 fn eval_flags_and_foreign_plans_are_refused_with_what_to_do() {
     let dir = tempfile::TempDir::new().unwrap();
-    let run = tiny_run(dir.path());
+    let run = tiny_run("tasks/slide_bowl.yaml", dir.path());
     let run_arg = run.to_str().unwrap();
     let limit = [("ZEROBOT_MEMORY_LIMIT", "1G")];
     for args in [

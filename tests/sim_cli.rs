@@ -2,6 +2,8 @@
 //! slide_bowl with its assets into build/slide_bowl (cached after the first build); the tests
 //! take turns so that a cold cache is built once, not three times at once.
 
+mod common;
+
 use std::process::{Command, Output};
 use std::sync::Mutex;
 
@@ -309,23 +311,8 @@ fn train_refuses_a_budget_or_env_count_that_is_not_positive_before_writing_anyth
 fn a_run_whose_build_directory_was_cleaned_says_how_to_rebuild_it_and_works_after() {
     let dir = tempfile::tempdir().expect("tempdir");
     let build = dir.path().join("build");
-    let run = dir.path().join("run");
+    let run = common::tiny_run("tasks/slide_bowl.yaml", dir.path());
     let (build_arg, run_arg) = (build.to_str().expect("utf-8"), run.to_str().expect("utf-8"));
-    let trained = zerobot(&[
-        "train",
-        "tasks/slide_bowl.yaml",
-        "--envs",
-        "2",
-        "--max-iterations",
-        "1",
-        "--eval-episodes",
-        "0",
-        "--build-dir",
-        build_arg,
-        "-o",
-        run_arg,
-    ]);
-    assert_success(&trained);
     std::fs::remove_dir_all(build.join("real2sim")).expect("clean the assets");
     let eval = ["eval", run_arg, "--envs", "2", "--episodes", "1", "--json"];
     let refused = zerobot(&eval);

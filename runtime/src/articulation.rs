@@ -12,7 +12,6 @@ use std::path::Path;
 use rapier3d::math::{Pose, Vector};
 use rapier3d::prelude::*;
 use zerobot_compiler::plan::{ArticulationConfig, JointType, LinkAsset};
-use zerobot_compiler::real2sim::decompose::read_hulls;
 
 use crate::error::BuildError;
 use crate::math::pose_from_plan;
@@ -70,33 +69,20 @@ fn part_shapes(
     plan_dir: &Path,
     mesh_use: MeshUse,
 ) -> Result<Vec<(Pose, SharedShape)>, BuildError> {
-    let path = plan_dir.join(&part.mesh);
-    let mesh = crate::shapes::Mesh::load(&path, 1.0)?;
-    let shapes: Vec<SharedShape> = match mesh_use {
-        _ if !part.hulls.is_empty() => {
-            let hulls_path = plan_dir.join(&part.hulls);
-            read_hulls(&hulls_path)
-                .map_err(|e| BuildError::Mesh {
-                    path: hulls_path.clone(),
-                    reason: e.to_string(),
-                })?
-                .iter()
-                .filter_map(|hull| {
-                    let points: Vec<Vector> = hull
-                        .vertices
-                        .iter()
-                        .map(|v| Vector::new(v[0] as f32, v[1] as f32, v[2] as f32))
-                        .collect();
-                    crate::shapes::clean_convex_hull(&points)
-                })
-                .collect()
+    let shapes = if part.hulls.is_empty() {
+        let path = plan_dir.join(&part.mesh);
+        let mesh = crate::shapes::Mesh::load(&path, 1.0)?;
+        let shapes = match mesh_use {
+            MeshUse::TriMesh => vec![mesh.trimesh(&path)?],
+            MeshUse::ConvexComponents => mesh.component_hulls(),
+        };
+        if shapes.is_empty() {
+            return Err(BuildError::DegenerateHull { path });
         }
-        MeshUse::TriMesh => vec![mesh.trimesh(&path)?],
-        MeshUse::ConvexComponents => mesh.component_hulls(),
+        shapes
+    } else {
+        crate::world::hull_shapes(&plan_dir.join(&part.hulls))?
     };
-    if shapes.is_empty() {
-        return Err(BuildError::DegenerateHull { path });
-    }
     Ok(shapes.into_iter().map(|s| (Pose::IDENTITY, s)).collect())
 }
 

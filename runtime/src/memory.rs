@@ -228,17 +228,33 @@ pub fn human(bytes: u64) -> String {
 
 /// A run that does not fit.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error(
-    "{envs} envs need about {need} ({per_env} per env and {fixed} besides); {limit}\n  help: use at most {fits} envs here, or set {LIMIT_VARIABLE} if the estimate is wrong for this machine",
-    need = human(estimate.total),
-    per_env = human(estimate.per_env),
-    fixed = human(estimate.fixed),
-    envs = estimate.envs,
-    fits = fits(estimate, limit)
-)]
+#[error("{}\n  help: {}", self.summary(), self.advice())]
 pub struct TooLarge {
     pub estimate: Estimate,
     pub limit: Limit,
+}
+
+impl TooLarge {
+    /// What the run needs against what it may use.
+    pub fn summary(&self) -> String {
+        let e = &self.estimate;
+        format!(
+            "{} envs need about {} ({} per env and {} besides); {}",
+            e.envs,
+            human(e.total),
+            human(e.per_env),
+            human(e.fixed),
+            self.limit
+        )
+    }
+
+    /// What to do instead.
+    pub fn advice(&self) -> String {
+        format!(
+            "use at most {} envs here, or set {LIMIT_VARIABLE} if the estimate is wrong for this machine",
+            fits(&self.estimate, &self.limit)
+        )
+    }
 }
 
 /// The most envs that fit under `limit` by the same estimate.

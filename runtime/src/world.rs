@@ -131,26 +131,7 @@ fn object_pieces(
     mass: f32,
 ) -> Result<Vec<(SharedShape, f32)>, BuildError> {
     let hulls = match hulls_path {
-        Some(path) => {
-            let read = read_hulls(path).map_err(|e| BuildError::Mesh {
-                path: path.to_path_buf(),
-                reason: e.to_string(),
-            })?;
-            let mut shapes = Vec::with_capacity(read.len());
-            for hull in &read {
-                let points: Vec<Vector> = hull.vertices.iter().map(|&v| vec3_from_f64(v)).collect();
-                // A sliver piece with no volume carries nothing: skip it, as the mesh path does.
-                if let Some(shape) = clean_convex_hull(&points) {
-                    shapes.push(shape);
-                }
-            }
-            if shapes.is_empty() {
-                return Err(BuildError::DegenerateHull {
-                    path: path.to_path_buf(),
-                });
-            }
-            shapes
-        }
+        Some(path) => hull_shapes(path)?,
         None => vec![mesh.convex_hull(mesh_path)?],
     };
     let volumes: Vec<f32> = hulls
@@ -163,6 +144,28 @@ fn object_pieces(
         .zip(volumes)
         .map(|(h, v)| (h, mass * v / total))
         .collect())
+}
+
+/// The convex pieces of a hull file (the compiler's `read_hulls`), at least one. A sliver
+/// piece with no volume carries nothing and is skipped, as the mesh path does.
+pub(crate) fn hull_shapes(path: &Path) -> Result<Vec<SharedShape>, BuildError> {
+    let read = read_hulls(path).map_err(|e| BuildError::Mesh {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    let shapes: Vec<SharedShape> = read
+        .iter()
+        .filter_map(|hull| {
+            let points: Vec<Vector> = hull.vertices.iter().map(|&v| vec3_from_f64(v)).collect();
+            clean_convex_hull(&points)
+        })
+        .collect();
+    if shapes.is_empty() {
+        return Err(BuildError::DegenerateHull {
+            path: path.to_path_buf(),
+        });
+    }
+    Ok(shapes)
 }
 
 impl Scene {

@@ -76,12 +76,19 @@ pub const MAX_ENVS: usize = zerobot_spec::training::MAX_ENVS as usize;
 /// `--envs`: a whole number from 1 to [`MAX_ENVS`].
 pub(crate) fn envs_flag(text: &str) -> Result<usize, String> {
     match text.parse::<usize>() {
-        Ok(n) if (1..=MAX_ENVS).contains(&n) => Ok(n),
         Ok(n) if n > MAX_ENVS => Err(format!(
             "{n} envs is more than one process runs (at most {MAX_ENVS}); spread larger runs over a sweep's jobs"
         )),
+        _ => count_flag(text, MAX_ENVS),
+    }
+}
+
+/// A flag's whole number from 1 to `max`.
+pub(crate) fn count_flag(text: &str, max: usize) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if (1..=max).contains(&n) => Ok(n),
         _ => Err(format!(
-            "must be a whole number from 1 to {MAX_ENVS}, not `{text}`"
+            "must be a whole number from 1 to {max}, not `{text}`"
         )),
     }
 }
@@ -124,8 +131,7 @@ pub(crate) fn check_memory(
             let span = zerobot_spec::load_task(&source)
                 .ok()
                 .and_then(|t| t.training.and_then(|t| t.envs).map(|e| e.span));
-            let text = too_large.to_string();
-            let (message, help) = text.split_once("\n  help: ").unwrap_or((&text, ""));
+            let (message, help) = (too_large.summary(), too_large.advice());
             match span {
                 Some(span) => {
                     let diagnostic = zerobot_spec::Diagnostic::new(
@@ -134,7 +140,7 @@ pub(crate) fn check_memory(
                         format!("this run does not fit in memory: {message}"),
                     )
                     .label("too many envs for this machine")
-                    .help(help.to_owned());
+                    .help(help);
                     eprint!(
                         "{}",
                         crate::report::render_text(
@@ -163,10 +169,5 @@ pub const MAX_THREADS: usize = 1024;
 
 /// `--threads`, `--jobs`: a whole number from 1 to [`MAX_THREADS`].
 pub(crate) fn threads_flag(text: &str) -> Result<usize, String> {
-    match text.parse::<usize>() {
-        Ok(n) if (1..=MAX_THREADS).contains(&n) => Ok(n),
-        _ => Err(format!(
-            "must be a whole number from 1 to {MAX_THREADS}, not `{text}`"
-        )),
-    }
+    count_flag(text, MAX_THREADS)
 }

@@ -99,12 +99,7 @@ fn positive_seconds(text: &str) -> Result<f64, String> {
 pub const MAX_EPISODES: usize = 100_000;
 
 fn episodes_flag(text: &str) -> Result<usize, String> {
-    match text.parse::<usize>() {
-        Ok(n) if (1..=MAX_EPISODES).contains(&n) => Ok(n),
-        _ => Err(format!(
-            "must be a whole number from 1 to {MAX_EPISODES}, not `{text}`"
-        )),
-    }
+    crate::commands::count_flag(text, MAX_EPISODES)
 }
 
 /// When `zerobot eval` judges an episode's success.
@@ -251,12 +246,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
             Ok(p) => p,
             Err(code) => return code,
         };
-        let envs = args.envs.unwrap_or(prepared.config.train.envs as usize);
-        let from = match args.envs {
-            Some(_) => EnvsFrom::Flag("--envs"),
-            None => EnvsFrom::Task(task),
-        };
-        if let Err(code) = check_memory(&prepared.config, envs, Workload::Train, from) {
+        if let Err(code) = check_train_memory(&prepared.config, args.envs, None, Some(task)) {
             return code;
         }
         let name = prepared.plan.task.name.clone();
@@ -302,18 +292,8 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         Ok(c) => c,
         Err(e) => return fail(e),
     };
-    if resume {
-        let envs = args
-            .envs
-            .or(info.envs)
-            .unwrap_or(config.train.envs as usize);
-        let from = match args.envs {
-            Some(_) => EnvsFrom::Flag("--envs"),
-            None => EnvsFrom::Other,
-        };
-        if let Err(code) = check_memory(&config, envs, Workload::Train, from) {
-            return code;
-        }
+    if resume && let Err(code) = check_train_memory(&config, args.envs, info.envs, None) {
+        return code;
     }
     let progress =
         crate::progress::TrainProgress::new(crate::progress::Mode::for_stderr(args.quiet));
@@ -384,6 +364,24 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         println!("{}", eval_line(&result));
     }
     ExitCode::SUCCESS
+}
+
+/// The memory check of a training run of `config` with `--envs` `flag`, else the run's own
+/// `stored` count, else the plan's; refused at `training.envs` of `task` when the count is the
+/// task file's.
+fn check_train_memory(
+    config: &EnvConfig,
+    flag: Option<usize>,
+    stored: Option<usize>,
+    task: Option<&Path>,
+) -> Result<(), ExitCode> {
+    let envs = flag.or(stored).unwrap_or(config.train.envs as usize);
+    let from = match (flag, task) {
+        (Some(_), _) => EnvsFrom::Flag("--envs"),
+        (None, Some(task)) => EnvsFrom::Task(task),
+        (None, None) => EnvsFrom::Other,
+    };
+    check_memory(config, envs, Workload::Train, from)
 }
 
 fn eval_line(r: &EvalResult) -> String {

@@ -119,17 +119,7 @@ pub(crate) fn lower_articulation(
     };
     let links = link_names(&robot);
     if !links.contains(&spec.tracked_link.value) {
-        let help = match did_you_mean(&spec.tracked_link.value, links.iter().map(String::as_str)) {
-            Some(close) => format!("did you mean `{close}`?"),
-            None => format!(
-                "the URDF's links are {}",
-                links
-                    .iter()
-                    .map(|l| format!("`{l}`"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        };
+        let help = missing_link_help(&spec.tracked_link.value, &links);
         lowerer.report(
             Diagnostic::new(
                 "compiler::urdf_link_missing",
@@ -206,6 +196,21 @@ pub(crate) fn lower_articulation(
         geometry,
         segmentation,
     })
+}
+
+/// The help for a link name the URDF does not have: the closest name, else all of them.
+fn missing_link_help(name: &str, links: &[String]) -> String {
+    match did_you_mean(name, links.iter().map(String::as_str)) {
+        Some(close) => format!("did you mean `{close}`?"),
+        None => format!(
+            "the URDF's links are {}",
+            links
+                .iter()
+                .map(|l| format!("`{l}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
 }
 
 /// The root link: the one no joint moves.
@@ -330,17 +335,7 @@ fn lower_segmentation(
     for region in &regions.value {
         let link = &region.link;
         if !names.contains(&link.value) {
-            let help = match did_you_mean(&link.value, names.iter().map(String::as_str)) {
-                Some(close) => format!("did you mean `{close}`?"),
-                None => format!(
-                    "the URDF's links are {}",
-                    names
-                        .iter()
-                        .map(|l| format!("`{l}`"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            };
+            let help = missing_link_help(&link.value, &names);
             lowerer.report(
                 Diagnostic::new(
                     "compiler::urdf_link_missing",

@@ -5,9 +5,6 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use super::parts::{MAX_JOINT_DISTANCE_M, PartProblem, split_links};
-use super::reach::{ReachReport, check_reach};
-
 use serde::{Deserialize, Serialize};
 use zerobot_spec::{Diagnostic, Span, TaskFile};
 
@@ -19,7 +16,9 @@ use super::generator::{ENV_VAR as GENERATOR_ENV_VAR, GeneratorError, find_settin
 use super::icp::{AlignOptions, align_in_view};
 use super::library::{load_library, rank_by_similarity, same_object};
 use super::metrics::{bbox_diagonal, chamfer, fit_quality, points_bbox, points_diagonal};
+use super::parts::{MAX_JOINT_DISTANCE_M, PartProblem, split_links};
 use super::poisson::{PoissonOptions, poisson_mesh};
+use super::reach::{ReachReport, check_reach};
 use super::render::render_report;
 use super::transform::Similarity;
 use crate::inputs::image::{load_depth, load_mask};
@@ -272,19 +271,15 @@ fn link_parts(
     else {
         return Ok(Vec::new());
     };
-    let spans: Vec<(Span, Span)> = input
+    // Where each region was written (the plan keeps them in the task's order).
+    let spans: Vec<Span> = input
         .task
         .articulation
         .as_ref()
         .and_then(|a| a.segmentation.as_ref())
-        .map(|s| {
-            s.value
-                .iter()
-                .map(|r| (r.link.span, r.region.span))
-                .collect()
-        })
+        .map(|s| s.value.iter().map(|r| r.region.span).collect())
         .unwrap_or_default();
-    let span_of = |index: usize| spans.get(index).map_or(Span::default(), |s| s.1);
+    let span_of = |index: usize| spans.get(index).copied().unwrap_or_default();
     let regions = &articulation.segmentation;
     let parts = split_links(
         mesh_in_world,
@@ -339,7 +334,8 @@ fn link_parts(
         let path = fitted.dir.join(format!("link_{}.obj", part.link));
         let text = obj_text(
             &part.mesh,
-            &format!("{source}, link `{}` in its frame", part.link),
+            source,
+            &format!("the frame of link `{}`", part.link),
         );
         write_atomic(&path, text.as_bytes()).map_err(|e| {
             vec![
@@ -379,7 +375,7 @@ fn link_parts(
     Ok(assets)
 }
 
-/// The convex decomposition of a moving link's part, cached next to it by the part's content.
+/// The convex decomposition of a link's part, cached next to it by the part's content.
 fn part_hulls(mesh: &TriMesh, obj: &str, path: &Path, max_hulls: u32) -> Result<(), String> {
     let key = blake3::hash(format!("{obj}\n{max_hulls}").as_bytes())
         .to_hex()
@@ -860,8 +856,11 @@ fn fit_source(
             "check the output directory",
         )
     };
-    write_atomic(&dir.join("mesh.obj"), obj_text(&metric, &source).as_bytes())
-        .map_err(write_error)?;
+    write_atomic(
+        &dir.join("mesh.obj"),
+        obj_text(&metric, &source, "object frame at the bounding-box centre").as_bytes(),
+    )
+    .map_err(write_error)?;
     write_hulls(&dir.join("hulls.txt"), &hulls).map_err(write_error)?;
     let picture = render_report(
         &mesh_in_world,
@@ -952,10 +951,8 @@ pub fn world_mesh(mesh: &TriMesh, world_from_object: &Pose) -> TriMesh {
     }
 }
 
-fn obj_text(mesh: &TriMesh, source: &str) -> String {
-    let mut text = format!(
-        "# zerobot real2sim metric mesh ({source}), metres, object frame at the bounding-box centre\n"
-    );
+fn obj_text(mesh: &TriMesh, source: &str, frame: &str) -> String {
+    let mut text = format!("# zerobot real2sim metric mesh ({source}), metres, {frame}\n");
     for v in &mesh.vertices {
         text.push_str(&format!("v {:.6} {:.6} {:.6}\n", v[0], v[1], v[2]));
     }
