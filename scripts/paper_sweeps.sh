@@ -8,10 +8,12 @@
 #   scripts/paper_sweeps.sh [real2sim microwave action_space]
 #
 # Run it on an otherwise idle machine: the sweeps' times are wall-clock. Needs a release build
-# (`cargo build --release`).
+# (`cargo build --release`). A sweep that outlives the code it started with should keep its
+# binary: copy it aside and give it as ZEROBOT_BIN (every run records the git revision it was
+# built from, so run it with GIT_DIR pointing at a worktree of that revision).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=./target/release/zerobot
+bin=${ZEROBOT_BIN:-./target/release/zerobot}
 names=("$@")
 [ ${#names[@]} -gt 0 ] || names=(real2sim microwave action_space)
 for name in "${names[@]}"; do
