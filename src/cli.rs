@@ -8,9 +8,9 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use zerobot_compiler::real2sim::stage::MeshVariantReport;
+use zerobot_compiler::real2sim::stage::{MeshVariantReport, SourceProgress};
 use zerobot_compiler::{
-    CompileError, CompileOptions, Compiled, build_assets, compile_file, write_plan,
+    CompileError, CompileOptions, Compiled, build_assets_with, compile_file, write_plan,
 };
 
 use crate::commands::bench::BenchSimArgs;
@@ -114,6 +114,12 @@ pub enum Command {
     Sweep(crate::commands::sweep::SweepArgs),
     /// The paper's figures and a Markdown summary of a sweep's results.
     Report(crate::commands::sweep::ReportArgs),
+    /// Write a trained policy for a robot: the policy and value networks as ONNX, the trained
+    /// mesh, and a manifest (observation layout, normaliser, action scaling, contact stages).
+    Export(crate::commands::export::ExportArgs),
+    /// Run a trained policy as a controller speaking JSON lines on stdin/stdout: tracked poses
+    /// in, contact poses and end-effector deltas out (docs/deploy.md).
+    Act(crate::commands::act::ActArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -158,6 +164,8 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Train(args) => crate::commands::train::train(&args),
         Command::Eval(args) => crate::commands::train::eval(&args),
         Command::Sweep(args) => crate::commands::sweep::sweep(&args),
+        Command::Export(args) => crate::commands::export::export(&args),
+        Command::Act(args) => crate::commands::act::act(&args),
         Command::Report(args) => crate::commands::sweep::report(&args),
     }
 }
@@ -409,7 +417,17 @@ pub(crate) fn compile_with_assets(
     let options = options_for(root, flags, Some(output_dir.to_path_buf()));
     let mut compiled = compile_file(task, &options)?;
     let reports = if assets {
-        build_assets(&mut compiled, output_dir)?
+        // One line per mesh source actually fitted (cached ones take milliseconds): the slow
+        // part of a first compile, in a log as on a terminal.
+        let report = |p: &SourceProgress| {
+            if !p.cached && !p.failed {
+                eprintln!(
+                    "real2sim: {} fitted in {:.1} s ({}/{})",
+                    p.source, p.seconds, p.done, p.total
+                );
+            }
+        };
+        build_assets_with(&mut compiled, output_dir, Some(&report))?
     } else {
         Vec::new()
     };

@@ -115,6 +115,90 @@ impl TrainProgress {
     }
 }
 
+/// Progress of a count of known size (an evaluation's rounds, a simulation's steps): a bar on a
+/// terminal, one line every few seconds elsewhere (and the last one at the end), nothing quiet.
+pub struct CountProgress {
+    bar: Option<ProgressBar>,
+    every: Option<Duration>,
+    last: Option<Instant>,
+    pending: Option<String>,
+    started: Instant,
+    label: String,
+    total: u64,
+}
+
+impl CountProgress {
+    pub fn new(mode: Mode, label: &str, total: u64) -> CountProgress {
+        let bar = (mode == Mode::Bar).then(|| {
+            let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{prefix} {bar:24.cyan/blue} {pos}/{len} {msg} (ETA {eta})",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("█▉·"),
+            );
+            bar.set_prefix(label.to_owned());
+            bar
+        });
+        CountProgress {
+            bar,
+            every: match mode {
+                Mode::Lines(every) => Some(every),
+                _ => None,
+            },
+            last: None,
+            pending: None,
+            started: Instant::now(),
+            label: label.to_owned(),
+            total,
+        }
+    }
+
+    /// `done` of the total are done; `message` says how it goes.
+    pub fn report(&mut self, done: u64, message: &str) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(done);
+            bar.set_message(message.to_owned());
+        }
+        let Some(every) = self.every else { return };
+        let text = self.line(done, message);
+        if self.last.is_none_or(|t| t.elapsed() >= every) {
+            self.last = Some(Instant::now());
+            self.pending = None;
+            let _ = writeln!(std::io::stderr().lock(), "{text}");
+        } else {
+            self.pending = Some(text);
+        }
+    }
+
+    fn line(&self, done: u64, message: &str) -> String {
+        let elapsed = self.started.elapsed().as_secs_f64();
+        let eta = if done > 0 && done < self.total {
+            format!(
+                ", ETA {:.0} s",
+                elapsed / done as f64 * (self.total - done) as f64
+            )
+        } else {
+            String::new()
+        };
+        format!(
+            "{} {done}/{}  {message}  ({elapsed:.1} s{eta})",
+            self.label, self.total
+        )
+    }
+
+    /// Ends the display: the bar is cleared; a log gets the last report if it is pending.
+    pub fn finish(&mut self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+        if let Some(text) = self.pending.take() {
+            let _ = writeln!(std::io::stderr().lock(), "{text}");
+        }
+    }
+}
+
 /// One iteration as a line: time, iteration, steps, success, the stopping rule's figure, and
 /// the algorithm's own.
 pub fn line(p: &IterationProgress) -> String {

@@ -38,8 +38,18 @@ fn novel_poses_with_start(extent: &str) -> String {
 }
 
 /// The rendered diagnostics with the temporary file's name made stable.
+/// The diagnostics of `text` as the snapshots hold them: the task's name replaced, and without
+/// the real2sim progress lines (their times and order vary from run to run).
 fn snapshot_text(text: &str, name: &str) -> String {
-    text.replace(&format!("_exp_test_{name}"), "TASK")
+    let diagnostics: String = text
+        .split_inclusive('\n')
+        .filter(|line| !is_fit_progress(line))
+        .collect();
+    diagnostics.replace(&format!("_exp_test_{name}"), "TASK")
+}
+
+fn is_fit_progress(line: &str) -> bool {
+    line.starts_with("real2sim: ") && line.contains(" fitted in ")
 }
 
 #[test]
@@ -63,6 +73,17 @@ fn a_goal_half_a_metre_under_the_table_is_outside_the_workspace() {
 fn a_goal_inside_the_table_is_a_warning_and_the_compile_goes_on() {
     let (code, text) = compile("goal_in_table", &slide_bowl_with_goal("[-0.15, 0, -0.03]"));
     assert_eq!(code, Some(0), "{text}");
+    // A first compile says which mesh sources it fitted, one line each, before the warnings.
+    let fits: Vec<&str> = text.lines().filter(|l| is_fit_progress(l)).collect();
+    for source in ["generated", "reference", "poisson_from_view", "nearest_in_library"] {
+        assert_eq!(
+            fits.iter()
+                .filter(|l| l.starts_with(&format!("real2sim: {source} fitted in ")))
+                .count(),
+            1,
+            "{text}"
+        );
+    }
     insta::assert_snapshot!(snapshot_text(&text, "goal_in_table"));
 }
 

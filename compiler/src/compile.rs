@@ -8,7 +8,7 @@ use crate::files::{PathPolicy, relative_path};
 use crate::lower::lower_task;
 use crate::lower::variants::LowerInput;
 use crate::plan::Plan;
-use crate::real2sim::stage::{MeshVariantReport, StageInput, run_stage};
+use crate::real2sim::stage::{MeshVariantReport, SourceProgress, StageInput, run_stage};
 
 #[derive(Debug, Clone, Default)]
 pub struct CompileOptions {
@@ -37,6 +37,15 @@ pub fn build_assets(
     compiled: &mut Compiled,
     out_dir: &Path,
 ) -> Result<Vec<MeshVariantReport>, CompileError> {
+    build_assets_with(compiled, out_dir, None)
+}
+
+/// [`build_assets`], `progress` told of every mesh source as its fit finishes.
+pub fn build_assets_with(
+    compiled: &mut Compiled,
+    out_dir: &Path,
+    progress: Option<&(dyn Fn(&SourceProgress) + Sync)>,
+) -> Result<Vec<MeshVariantReport>, CompileError> {
     std::fs::create_dir_all(out_dir).map_err(|e| CompileError::Unreadable {
         path: out_dir.to_owned(),
         reason: format!("cannot create the output directory: {e}"),
@@ -45,6 +54,7 @@ pub fn build_assets(
         task: &compiled.task,
         task_dir: &compiled.task_dir,
         out_dir,
+        progress,
     };
     let source = compiled.source.clone();
     let widen = move |diagnostics: &mut Vec<Diagnostic>| {

@@ -14,6 +14,7 @@ pub mod plan;
 pub mod real2sim;
 
 pub use compile::{
-    CompileError, CompileOptions, Compiled, build_assets, compile_file, plan_json, write_plan,
+    CompileError, CompileOptions, Compiled, build_assets, build_assets_with, compile_file,
+    plan_json, write_plan,
 };
 pub use plan::{PLAN_VERSION, Plan};

@@ -50,6 +50,14 @@ impl ContactKind {
         }
     }
 
+    /// The task format's name: `push` or `grasp`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ContactKind::Push => "push",
+            ContactKind::Grasp => "grasp",
+        }
+    }
+
     /// Whether the gripper arrives open (grasp) or closed (push).
     pub fn open(self) -> bool {
         self == ContactKind::Grasp

@@ -120,6 +120,75 @@ pub struct Episode {
     pub tracking_error: (Vector, Rotation),
 }
 
+/// An episode's goals, from the object's pose at its start.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Goals {
+    world_from_goal: Pose,
+    world_from_part_goal: Pose,
+    world_from_perceived_goal: Pose,
+    world_from_perceived_object_goal: Pose,
+}
+
+impl Goals {
+    /// The goals of an episode that starts with `world` as it is: the task's relative goal
+    /// applied to the object's pose.
+    fn of_start(context: &EnvContext, world: &World) -> Goals {
+        let scene = &context.scene;
+        let start = world.object_pose(scene);
+        let relative = pose_from_plan(&scene.config.train.goal);
+        let goal_of = |start: Pose| {
+            Pose::from_parts(
+                start.translation + relative.translation,
+                (relative.rotation * start.rotation).normalize(),
+            )
+        };
+        // Perceived through the trained mesh, the goal is the trained mesh's: the task's
+        // relative goal applied to its (exact) tracked start, as in the world it trained in; the
+        // real object's goal is that same placement of the real object.
+        let (world_from_goal, world_from_perceived_goal) = match &context.perception {
+            Some(p) => {
+                let perceived = goal_of(start * p.real_from_trained);
+                (perceived * p.real_from_trained.inverse(), perceived)
+            }
+            None => (goal_of(start), goal_of(start)),
+        };
+        let world_from_part_goal = world.part_goal(scene, world_from_goal);
+        Goals {
+            world_from_goal,
+            world_from_part_goal,
+            // An articulated part's goal is its link's at the goal joint value: the same
+            // kinematics in both worlds, so the same function of the perceived object goal.
+            world_from_perceived_goal: if context.perception.is_some() {
+                world.part_goal(scene, world_from_perceived_goal)
+            } else {
+                world_from_part_goal
+            },
+            world_from_perceived_object_goal: world_from_perceived_goal,
+        }
+    }
+}
+
+/// Where the fingers are, as a robot reports them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Fingers {
+    /// Each finger body's origin, world frame (what the state vector holds).
+    Positions([Vector; 2]),
+    /// The finger joints' value (both fingers), metres: the positions follow from the palm.
+    Opening(f32),
+}
+
+/// What a tracker and a robot report at one moment: the deployed controller's input, written
+/// into an env of the trained world (see [`Env::apply_observed`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observed {
+    /// The trained mesh's tracked pose (a free object); ignored for an articulation.
+    pub world_from_object: Option<Pose>,
+    /// An articulation's links, by index into the scene's links: every link's tracked pose.
+    pub world_from_links: Vec<Pose>,
+    pub world_from_palm: Pose,
+    pub fingers: Fingers,
+}
+
 /// How one control step of one env ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepOutcome {
@@ -220,31 +289,12 @@ impl Env {
         for _ in 0..SETTLE_STEPS {
             world.physics.step();
         }
-        let start = world.object_pose(scene);
-        let goal = &scene.config.train.goal;
-        let relative = pose_from_plan(goal);
-        let goal_of = |start: Pose| {
-            Pose::from_parts(
-                start.translation + relative.translation,
-                (relative.rotation * start.rotation).normalize(),
-            )
-        };
-        // Perceived through the trained mesh, the goal is the trained mesh's: the task's
-        // relative goal applied to its (exact) tracked start, as in the world it trained in; the
-        // real object's goal is that same placement of the real object.
-        let (world_from_goal, world_from_perceived_goal) = match &context.perception {
-            Some(p) => {
-                let perceived = goal_of(start * p.real_from_trained);
-                (perceived * p.real_from_trained.inverse(), perceived)
-            }
-            None => (goal_of(start), goal_of(start)),
-        };
+        let goals = Goals::of_start(context, &world);
         let mut tracker = SplitMix64::for_stream(rng.state(), TRACKER_STREAM);
         let tracking_error = match &context.perception {
             Some(p) => p.noise.draw(&mut tracker),
             None => (Vector::ZERO, Rotation::IDENTITY),
         };
-        let world_from_part_goal = world.part_goal(scene, world_from_goal);
         let episode = Episode {
             rng: *rng,
             steps: 0,
@@ -252,16 +302,10 @@ impl Env {
                 closed: false,
                 finger_target: open,
             },
-            world_from_goal,
-            world_from_part_goal,
-            // An articulated part's goal is its link's at the goal joint value: the same
-            // kinematics in both worlds, so the same function of the perceived object goal.
-            world_from_perceived_goal: if context.perception.is_some() {
-                world.part_goal(scene, world_from_perceived_goal)
-            } else {
-                world_from_part_goal
-            },
-            world_from_perceived_object_goal: world_from_perceived_goal,
+            world_from_goal: goals.world_from_goal,
+            world_from_part_goal: goals.world_from_part_goal,
+            world_from_perceived_goal: goals.world_from_perceived_goal,
+            world_from_perceived_object_goal: goals.world_from_perceived_object_goal,
             initial_com_height: world.object_com(scene).z,
             tracker,
             tracking_error,
@@ -632,6 +676,96 @@ impl Env {
                 .filter(|(_, role)| *role == ColliderRole::Background)
                 .filter_map(|(handle, _)| self.world.physics.colliders.get(*handle))
                 .any(|c| near(c.position(), c.shape()))
+    }
+
+    /// Puts the world where `observed` says: the object (or each link), the palm and the fingers,
+    /// at rest, collider positions updated. Poses are taken as given (unit quaternions are the
+    /// caller's to check). The episode's bookkeeping (gripper command, goals) is
+    /// not touched; [`Env::restart_from_world`] recomputes the goals for a new episode.
+    pub fn apply_observed(
+        &mut self,
+        context: &EnvContext,
+        observed: &Observed,
+    ) -> Result<(), EnvError> {
+        let scene = &context.scene;
+        let finite = observed
+            .world_from_object
+            .is_none_or(|p| pose_is_finite(&p))
+            && observed.world_from_links.iter().all(pose_is_finite)
+            && pose_is_finite(&observed.world_from_palm);
+        if !finite {
+            return Err(EnvError::InvalidPose);
+        }
+        let bodies = &mut self.world.physics.bodies;
+        let mut place = |handle: RigidBodyHandle, pose: Pose| {
+            if let Some(body) = bodies.get_mut(handle) {
+                body.set_position(pose, true);
+                if body.is_kinematic() {
+                    body.set_next_kinematic_position(pose);
+                }
+                body.set_linvel(Vector::ZERO, true);
+                body.set_angvel(Vector::ZERO, true);
+            }
+        };
+        match (&self.world.articulation, self.world.object) {
+            (Some(handles), _) => {
+                if observed.world_from_links.len() != handles.links.len() {
+                    return Err(EnvError::ObservedLinks {
+                        got: observed.world_from_links.len(),
+                        links: handles.links.len(),
+                    });
+                }
+                for (&handle, &pose) in handles.links.iter().zip(&observed.world_from_links) {
+                    place(handle, pose);
+                }
+            }
+            (None, Some(object)) => {
+                let pose = observed
+                    .world_from_object
+                    .ok_or(EnvError::ObservedObjectMissing)?;
+                place(object, pose);
+            }
+            (None, None) => {}
+        }
+        let palm = observed.world_from_palm;
+        place(self.world.gripper.palm, palm);
+        let gripper = &scene.gripper;
+        for finger in 0..2 {
+            let kinematic = match observed.fingers {
+                Fingers::Opening(q) => gripper.world_from_finger(&palm, finger, q),
+                Fingers::Positions(p) => {
+                    let mut pose = gripper.world_from_finger(&palm, finger, 0.0);
+                    pose.translation = p[finger];
+                    pose
+                }
+            };
+            if !pose_is_finite(&kinematic) {
+                return Err(EnvError::InvalidPose);
+            }
+            place(self.world.gripper.fingers[finger], kinematic);
+        }
+        let physics = &mut self.world.physics;
+        physics
+            .bodies
+            .propagate_modified_body_positions_to_colliders(&mut physics.colliders);
+        Ok(())
+    }
+
+    /// Starts a new episode from the world as it is (after [`Env::apply_observed`]): goals from
+    /// the object's pose now, step count zero, fingers commanded open.
+    pub fn restart_from_world(&mut self, context: &EnvContext) {
+        let goals = Goals::of_start(context, &self.world);
+        let open = context.scene.gripper.open_value();
+        self.episode.steps = 0;
+        self.episode.command = GripperCommand {
+            closed: false,
+            finger_target: open,
+        };
+        self.episode.world_from_goal = goals.world_from_goal;
+        self.episode.world_from_part_goal = goals.world_from_part_goal;
+        self.episode.world_from_perceived_goal = goals.world_from_perceived_goal;
+        self.episode.world_from_perceived_object_goal = goals.world_from_perceived_object_goal;
+        self.episode.initial_com_height = self.world.object_com(&context.scene).z;
     }
 
     pub fn snapshot(&self, context: &EnvContext) -> Snapshot {

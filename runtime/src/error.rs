@@ -46,6 +46,10 @@ pub enum EnvError {
     EnvIndex { env: usize, envs: usize },
     #[error("the teleport pose is not finite or its quaternion is not unit length")]
     InvalidPose,
+    #[error("the observation gives {got} link poses; the articulation has {links} links")]
+    ObservedLinks { got: usize, links: usize },
+    #[error("the observation has no object pose (`object`), and the scene's object is free")]
+    ObservedObjectMissing,
     #[error("teleport refused: the gripper at that pose would touch the {what}")]
     TeleportCollides { what: &'static str },
     #[error("the snapshot was taken from a different scene")]

@@ -3,13 +3,16 @@
 //! - [`world`]: the scene built once from a plan variant, one rapier world per env.
 //! - [`gripper`]: the floating parallel-jaw gripper (kinematic palm, motor-driven fingers).
 //! - [`articulation`]: articulated objects from URDF (the tracked joint and link).
+//! - [`deploy`]: the trained policy as a controller of one robot (`zerobot act`).
 //! - [`env`] and [`vec_env`]: the env API (reset, step, teleport, snapshot/restore).
 //! - [`state`]: the state vector in the plan's observation order.
 //! - [`reward`]: goal flow and the success criteria.
 //! - [`bench`]: simulation throughput.
 //! - [`memory`]: what a run will need in memory, checked before it allocates.
+//! - [`onnx`]: the trained networks as ONNX graphs, for deployment.
 //! - [`render`]: ray-cast pictures of a scene from the task's camera.
 //! - [`scripted`]: a scripted pushing policy for smoke runs.
+//! - [`video`]: frames of rollouts (a few envs, every contact and step) for videos.
 //! - [`transfer`]: the real-object stand-in: physics of one mesh, perception through another.
 //!
 //! Frames and units follow the plan: z-up world, metres, seconds, kilograms, radians;
@@ -19,12 +22,14 @@
 pub mod articulation;
 pub mod bench;
 pub mod contact;
+pub mod deploy;
 pub mod env;
 pub mod error;
 pub mod gripper;
 pub mod learn;
 pub mod math;
 pub mod memory;
+pub mod onnx;
 pub mod render;
 pub mod reward;
 pub mod scripted;
@@ -33,6 +38,7 @@ pub mod state;
 pub mod transfer;
 pub mod urdf;
 pub mod vec_env;
+pub mod video;
 pub mod world;
 
 pub use bench::{BenchError, BenchResult, bench_sim};

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use zerobot_compiler::plan::ViewConfig;
 
 use crate::articulation::{ArticulationModel, JointKind};
-use crate::env::HOME_HEIGHT;
+use crate::env::{Env, HOME_HEIGHT};
 use crate::error::BuildError;
 use crate::math::pose_from_plan;
 use crate::world::Scene;
@@ -35,6 +35,10 @@ const BACKGROUND: [f32; 3] = [0.72, 0.70, 0.66];
 const GRIPPER: [f32; 3] = [0.32, 0.38, 0.50];
 const ARTICULATION: [f32; 3] = [0.82, 0.80, 0.74];
 const GHOST: [f32; 3] = [0.15, 0.85, 0.35];
+const MARKER: [f32; 3] = [0.90, 0.12, 0.12];
+/// The contact marker: a ball at the sampled surface point and a stalk along its normal, metres.
+const MARKER_RADIUS: f32 = 0.008;
+const MARKER_STALK: f32 = 0.05;
 
 /// A pinhole camera in the OpenCV optical frame (x right, y down, z forward), as the plan's view.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,6 +65,45 @@ impl Camera {
             width: k.width * scale.max(1),
             height: k.height * scale.max(1),
             world_from_camera: pose_from_plan(&view.world_from_camera),
+        }
+    }
+
+    /// The view's camera with its image `width` pixels wide (the height in proportion): the
+    /// intrinsics scaled by `width / view width`, pixel centres kept aligned.
+    pub fn with_width(view: &ViewConfig, width: u32) -> Camera {
+        let k = &view.intrinsics;
+        let s = width.max(1) as f32 / k.width.max(1) as f32;
+        Camera {
+            fx: k.fx as f32 * s,
+            fy: k.fy as f32 * s,
+            cx: (k.cx as f32 + 0.5) * s - 0.5,
+            cy: (k.cy as f32 + 0.5) * s - 0.5,
+            width: width.max(1),
+            height: ((k.height as f32 * s).round() as u32).max(1),
+            world_from_camera: pose_from_plan(&view.world_from_camera),
+        }
+    }
+
+    /// A camera at `eye` looking at `target` (world z up in the picture), `width × height`
+    /// pixels with a horizontal field of view of `fov_x` radians.
+    pub fn look_at(eye: Vector, target: Vector, width: u32, height: u32, fov_x: f32) -> Camera {
+        let forward = (target - eye).try_normalize().unwrap_or(-Vector::Z);
+        let right = forward
+            .cross(Vector::Z)
+            .try_normalize()
+            .unwrap_or(Vector::X);
+        let down = forward.cross(right);
+        let rotation =
+            Rotation::from_mat3(&rapier3d::math::Matrix::from_cols(right, down, forward));
+        let f = width.max(1) as f32 / 2.0 / (fov_x / 2.0).tan().max(1e-3);
+        Camera {
+            fx: f,
+            fy: f,
+            cx: width as f32 / 2.0 - 0.5,
+            cy: height as f32 / 2.0 - 0.5,
+            width: width.max(1),
+            height: height.max(1),
+            world_from_camera: Pose::from_parts(eye, rotation.normalize()),
         }
     }
 
@@ -313,6 +356,121 @@ fn lit(colour: [f32; 3], normal: Vector, ray: &Ray) -> [f32; 3] {
     let overhead = normal.dot(Vector::Z).max(0.0);
     let shade = AMBIENT + (1.0 - AMBIENT) * (0.7 * headlight + 0.3 * overhead);
     colour.map(|c| (c * shade).min(1.0))
+}
+
+/// A contact to mark in a frame: the sampled surface point and its outward normal, world frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactMark {
+    pub point: Vector,
+    pub normal: Vector,
+}
+
+/// Draws envs of one scene as their physics has them: what the rollout videos are made of.
+pub struct EnvDrawer {
+    background: Vec<Item>,
+    /// The free object's surface (object frame).
+    surface: Option<SharedShape>,
+    /// The articulated goal's ghost (the same in every frame).
+    articulated_ghost: Vec<Item>,
+}
+
+impl EnvDrawer {
+    pub fn new(scene: &Scene) -> Result<EnvDrawer, BuildError> {
+        let background = scene
+            .background
+            .iter()
+            .map(|b| Item::new(b.world_from_shape, b.shape.clone(), BACKGROUND))
+            .collect();
+        let (surface, articulated_ghost) = match &scene.articulation {
+            Some(model) => {
+                let mut drawing = Drawing::default();
+                drawing.add_articulation(scene, model);
+                (None, drawing.ghost)
+            }
+            None => (
+                Some(scene.object_surface.trimesh(&scene.config.plan_dir)?),
+                Vec::new(),
+            ),
+        };
+        Ok(EnvDrawer {
+            background,
+            surface,
+            articulated_ghost,
+        })
+    }
+
+    /// `env` now: background, gripper and object (or links) where its bodies are, the goal as
+    /// the ghost, and `mark` as a red ball with a stalk along the normal.
+    pub fn draw(&self, env: &Env, scene: &Scene, mark: Option<&ContactMark>) -> Drawing {
+        let mut drawing = Drawing {
+            opaque: self.background.clone(),
+            ghost: self.articulated_ghost.clone(),
+        };
+        let bodies = &env.world.physics.bodies;
+        let pose_of = |h| bodies.get(h).map(|b| *b.position());
+        let gripper = &scene.gripper;
+        let handles = &env.world.gripper;
+        if let Some(world_from_palm) = pose_of(handles.palm) {
+            for (palm_from_shape, shape) in &gripper.palm_shapes {
+                drawing.opaque.push(Item::new(
+                    world_from_palm * *palm_from_shape,
+                    shape.clone(),
+                    GRIPPER,
+                ));
+            }
+        }
+        for (finger, &handle) in gripper.fingers.iter().zip(&handles.fingers) {
+            if let Some(world_from_finger) = pose_of(handle) {
+                for (finger_from_shape, shape) in &finger.shapes {
+                    drawing.opaque.push(Item::new(
+                        world_from_finger * *finger_from_shape,
+                        shape.clone(),
+                        GRIPPER,
+                    ));
+                }
+            }
+        }
+        if let (Some(model), Some(links)) = (&scene.articulation, &env.world.articulation) {
+            for (link, &handle) in model.links.iter().zip(&links.links) {
+                if let Some(world_from_link) = pose_of(handle) {
+                    for (link_from_shape, shape) in &link.shapes {
+                        drawing.opaque.push(Item::new(
+                            world_from_link * *link_from_shape,
+                            shape.clone(),
+                            ARTICULATION,
+                        ));
+                    }
+                }
+            }
+        }
+        if let Some(surface) = &self.surface {
+            let world_from_object = env.world.object_pose(scene);
+            drawing
+                .opaque
+                .push(Item::new(world_from_object, surface.clone(), OBJECT));
+            drawing.ghost.push(Item::new(
+                env.episode.world_from_goal,
+                surface.clone(),
+                GHOST,
+            ));
+        }
+        if let Some(mark) = mark {
+            let normal = mark.normal.try_normalize().unwrap_or(Vector::Z);
+            drawing.opaque.push(Item::new(
+                Pose::from_translation(mark.point),
+                SharedShape::ball(MARKER_RADIUS),
+                MARKER,
+            ));
+            let centre = mark.point + normal * (MARKER_STALK / 2.0);
+            let along_y = Rotation::from_rotation_arc(Vector::Y, normal);
+            drawing.opaque.push(Item::new(
+                Pose::from_parts(centre, along_y),
+                SharedShape::capsule_y(MARKER_STALK / 2.0, MARKER_RADIUS * 0.35),
+                MARKER,
+            ));
+        }
+        drawing
+    }
 }
 
 /// The picture of `scene` from its plan's view; an error when the plan has no view.

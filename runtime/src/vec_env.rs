@@ -3,7 +3,10 @@
 //! An env whose episode ends (success, `episode_steps` reached, NaN/inf state, object out of the
 //! workspace) is reset at once from its own seeded stream, and the state returned for it is the
 //! first state of its next episode (the gymnasium "autoreset" convention); `dones` and the infos
-//! say why.
+//! say why. A learner that runs one episode per env and resets them all itself turns the autoreset
+//! off ([`VecEnv::set_auto_reset`]): a finished env then stays as it ended until the next
+//! [`VecEnv::reset`], which saves a world build per episode and lets an observer (the video
+//! recorder) see the last step.
 
 use rapier3d::math::Pose;
 use rayon::prelude::*;
@@ -40,6 +43,7 @@ pub struct VecEnv {
     context: EnvContext,
     envs: Vec<Env>,
     pool: Option<rayon::ThreadPool>,
+    auto_reset: bool,
 }
 
 impl VecEnv {
@@ -75,6 +79,7 @@ impl VecEnv {
             context,
             envs: Vec::new(),
             pool,
+            auto_reset: true,
         };
         let seeds: Vec<u64> = (0..num_envs as u64).collect();
         let context = &vec_env.context;
@@ -109,6 +114,20 @@ impl VecEnv {
             env,
             envs: self.envs.len(),
         })
+    }
+
+    /// Env `env` to edit in place (the deployed controller writes observed poses into it).
+    pub fn env_mut(&mut self, env: usize) -> Result<&mut Env, EnvError> {
+        let envs = self.envs.len();
+        self.envs
+            .get_mut(env)
+            .ok_or(EnvError::EnvIndex { env, envs })
+    }
+
+    /// Whether an env whose episode ends is reset at once (the default) or stays as it ended
+    /// (its state returned is its last one) until the next [`VecEnv::reset`].
+    pub fn set_auto_reset(&mut self, on: bool) {
+        self.auto_reset = on;
     }
 
     /// Starts a new episode in every env, env `i` from `seeds[i]`.
@@ -159,6 +178,7 @@ impl VecEnv {
             return Err(EnvError::NonFiniteAction { env });
         }
         let context = &self.context;
+        let auto_reset = self.auto_reset;
         let mut envs = std::mem::take(&mut self.envs);
         type Stepped = (Option<StepOutcome>, State, Option<State>);
         let outcomes: Vec<Stepped> = self.run(|| {
@@ -172,8 +192,10 @@ impl VecEnv {
                     let mut last = None;
                     if outcome.done() {
                         last = Some(env.state(context));
-                        let rng = env.episode.rng;
-                        env.reset_with(context, rng);
+                        if auto_reset {
+                            let rng = env.episode.rng;
+                            env.reset_with(context, rng);
+                        }
                     }
                     (Some(outcome), env.state(context), last)
                 })

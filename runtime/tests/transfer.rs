@@ -7,7 +7,7 @@ use std::path::Path;
 use burn::module::Module;
 use zerobot_compiler::plan::{self, StageConfig};
 use zerobot_runtime::env::EnvContext;
-use zerobot_runtime::learn::episodes::{Acting, Learner, run_episodes};
+use zerobot_runtime::learn::episodes::{Acting, Learner, Streams, run_episodes};
 use zerobot_runtime::learn::eval::{EvalResult, eval_seeds, evaluate};
 use zerobot_runtime::learn::net::ActorCritic;
 use zerobot_runtime::learn::normalize::RunningMeanStd;
@@ -244,6 +244,7 @@ fn an_episode_run_to_its_end_counts_only_final_successes() {
         deterministic: true,
         uniform_k: 0.0,
         temperature: 1.0,
+        streams: Streams::PerEpisode,
     };
     let rollout = run_episodes(
         &mut learner,

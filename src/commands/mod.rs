@@ -1,8 +1,13 @@
-//! The runtime's commands: `sim`, `bench sim` and `render`. Each compiles its task with the
-//! real2sim assets first (cached in the output directory), exactly as `zerobot compile` does.
+//! The runtime's commands: `sim`, `bench sim`, `render`, `train`, `eval`, `sweep`, `export`
+//! and `act`. Those
+//! that start from a task file compile it with the real2sim assets first (cached in the output
+//! directory), exactly as `zerobot compile` does.
 
+pub mod act;
 pub mod bench;
+pub mod export;
 pub mod render;
+pub mod rollout;
 pub mod sim;
 pub mod sweep;
 pub mod train;

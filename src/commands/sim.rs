@@ -10,6 +10,7 @@ use zerobot_runtime::scripted::PushPolicy;
 
 use crate::cli::PathFlags;
 use crate::commands::prepare_with;
+use crate::progress::{CountProgress, Mode};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Policy {
@@ -45,6 +46,9 @@ pub struct SimArgs {
     /// (`articulation.geometry: urdf`) simulates then.
     #[arg(long)]
     pub no_assets: bool,
+    /// No progress on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
     #[command(flatten)]
     pub path_flags: PathFlags,
 }
@@ -121,7 +125,8 @@ fn run(args: &SimArgs, config: &zerobot_runtime::EnvConfig) -> Result<String, St
     let mut tally = Tally::default();
     let started = Instant::now();
     let mut policy_seconds = 0.0;
-    for _ in 0..args.steps {
+    let mut progress = CountProgress::new(Mode::for_stderr(args.quiet), "sim", args.steps as u64);
+    for step in 0..args.steps {
         let policy_started = Instant::now();
         let actions = policy.actions(&mut vec_env).map_err(|e| e.to_string())?;
         policy_seconds += policy_started.elapsed().as_secs_f64();
@@ -135,7 +140,15 @@ fn run(args: &SimArgs, config: &zerobot_runtime::EnvConfig) -> Result<String, St
         tally.reward_sum += result.rewards.iter().map(|&r| f64::from(r)).sum::<f64>();
         tally.rewards += result.rewards.len();
         policy.episodes_ended(&result.dones);
+        progress.report(
+            step as u64 + 1,
+            &format!(
+                "control steps, {} episodes finished, {} successes",
+                tally.episodes, tally.successes
+            ),
+        );
     }
+    progress.finish();
     let seconds = started.elapsed().as_secs_f64().max(1e-9);
     let control = (args.envs * args.steps) as f64;
     let physics = control * f64::from(config.sim.substeps.max(1));

@@ -14,11 +14,12 @@ use zerobot_compiler::plan::Algorithm;
 use zerobot_compiler::plan::ObjectMesh;
 use zerobot_runtime::EnvConfig;
 use zerobot_runtime::env::EnvContext;
-use zerobot_runtime::learn::cem::{evaluate_sequence, load_cem_state};
-use zerobot_runtime::learn::episodes::{Learner, episode_horizon};
-use zerobot_runtime::learn::eval::{EvalResult, evaluate};
+use zerobot_runtime::learn::cem::{evaluate_sequence_observed, load_cem_state};
+use zerobot_runtime::learn::episodes::{Learner, Unobserved, episode_horizon};
+use zerobot_runtime::learn::eval::{EvalHooks, EvalResult, evaluate_observed};
+use zerobot_runtime::learn::net::ActorCritic;
 use zerobot_runtime::learn::train::{
-    AnyTrainer, EpisodeEnd, TrainError, TrainOptions, load_policy, write_atomic,
+    AnyTrainer, EpisodeEnd, TrainError, TrainOptions, TrainState, load_policy, write_atomic,
 };
 use zerobot_runtime::transfer::{Judge, Perception, TrackingNoise};
 
@@ -26,6 +27,7 @@ use zerobot_runtime::memory::Workload;
 
 use crate::cli::PathFlags;
 use crate::commands::{EnvsFrom, check_memory, envs_flag, prepare_with};
+use crate::progress::{CountProgress, Mode};
 
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
@@ -139,6 +141,17 @@ pub struct EvalArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Also write a video of the first episodes into this directory (`eval.gif`, or
+    /// `eval-transfer.gif` with --transfer): the first --video-envs envs of the first round,
+    /// tiled, as `zerobot render --rollout` draws them.
+    #[arg(long, value_name = "DIR")]
+    pub video: Option<PathBuf>,
+    /// No progress on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Envs shown in the --video (1 to 16).
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u16).range(1..=16), requires = "video")]
+    pub video_envs: u16,
 }
 
 fn tracking_noise(text: &str) -> Result<TrackingNoise, String> {
@@ -455,9 +468,21 @@ fn real_object_config(
     Ok(real)
 }
 
-/// Evaluates the run in `run_dir` as `spec` says: argmax contacts, mean actions, success judged
-/// by `spec.success_at`, on the world it trained in or on the real-object stand-in.
-pub fn evaluate_run(run_dir: &Path, spec: &EvalSpec) -> Result<EvalResult, String> {
+/// What a run learned: a policy (its networks and observation statistics), or TrajOpt-Rew's
+/// open-loop sequence.
+pub(crate) enum Learned {
+    Policy(ActorCritic, Box<TrainState>),
+    Sequence(Vec<f32>),
+}
+
+/// The learner that evaluates the run in `run_dir` as `spec` says (on the world it trained in
+/// or on the real-object stand-in, success judged by `spec.success_at`), with `envs` envs, and
+/// what the run learned.
+pub(crate) fn eval_learner(
+    run_dir: &Path,
+    spec: &EvalSpec,
+    envs: usize,
+) -> Result<(Learner, Learned), String> {
     let (info, plan) = read_run(run_dir)?;
     let trained = run_env_config(&plan, &info)?;
     let context = match spec.world {
@@ -472,15 +497,11 @@ pub fn evaluate_run(run_dir: &Path, spec: &EvalSpec) -> Result<EvalResult, Strin
         SuccessAt::End => Judge::at_end(episode_horizon(&trained)),
         SuccessAt::AnyStep => Judge::AnyStep,
     };
-    let mut learner =
-        Learner::with_context(&trained, context.with_judge(judge), spec.envs.max(1), None)
-            .map_err(|e| e.to_string())?;
-    let episodes = spec.episodes.max(1);
+    let learner = Learner::with_context(&trained, context.with_judge(judge), envs.max(1), None)
+        .map_err(|e| e.to_string())?;
     if trained.train.algorithm == Algorithm::Cem {
-        // TrajOpt-Rew: what the run learned is an open-loop sequence.
         let state = load_cem_state(run_dir).map_err(|e| e.to_string())?;
-        return evaluate_sequence(&mut learner, &state.mean, episodes, spec.seed)
-            .map_err(|e| e.to_string());
+        return Ok((learner, Learned::Sequence(state.mean)));
     }
     let (model, state) = load_policy(
         run_dir,
@@ -490,14 +511,67 @@ pub fn evaluate_run(run_dir: &Path, spec: &EvalSpec) -> Result<EvalResult, Strin
     )
     .map_err(|e: TrainError| e.to_string())?;
     let model = burn::module::Module::valid(&model);
-    evaluate(
-        &mut learner,
-        &model,
-        &state.observations,
-        episodes,
-        spec.seed,
-    )
+    Ok((learner, Learned::Policy(model, Box::new(state))))
+}
+
+/// Evaluates `learned` on `learner`'s envs: `spec.episodes` rounds, watched by `hooks`.
+pub(crate) fn evaluate_learned(
+    learner: &mut Learner,
+    learned: &Learned,
+    spec: &EvalSpec,
+    hooks: &mut EvalHooks,
+) -> Result<EvalResult, String> {
+    let episodes = spec.episodes.max(1);
+    match learned {
+        Learned::Sequence(mean) => {
+            evaluate_sequence_observed(learner, mean, episodes, spec.seed, hooks)
+        }
+        Learned::Policy(model, state) => evaluate_observed(
+            learner,
+            model,
+            &state.observations,
+            episodes,
+            spec.seed,
+            hooks,
+        ),
+    }
     .map_err(|e| e.to_string())
+}
+
+/// Evaluates the run in `run_dir` as `spec` says: argmax contacts, mean actions, success judged
+/// by `spec.success_at`, on the world it trained in or on the real-object stand-in.
+pub fn evaluate_run(run_dir: &Path, spec: &EvalSpec) -> Result<EvalResult, String> {
+    evaluate_run_with(run_dir, spec, Mode::Quiet)
+}
+
+/// [`evaluate_run`], its progress (rounds, success so far) shown as `mode` says.
+pub fn evaluate_run_with(
+    run_dir: &Path,
+    spec: &EvalSpec,
+    mode: Mode,
+) -> Result<EvalResult, String> {
+    let (mut learner, learned) = eval_learner(run_dir, spec, spec.envs)?;
+    let mut progress = CountProgress::new(mode, "eval", spec.episodes.max(1) as u64);
+    let mut on_round = |done: usize, so_far: &EvalResult| {
+        progress.report(done as u64, &round_message(so_far));
+    };
+    let mut hooks = EvalHooks {
+        observer: &mut Unobserved,
+        observed_rounds: 0,
+        on_round: &mut on_round,
+    };
+    let result = evaluate_learned(&mut learner, &learned, spec, &mut hooks);
+    progress.finish();
+    result
+}
+
+/// An evaluation so far, for a progress line.
+pub(crate) fn round_message(so_far: &EvalResult) -> String {
+    format!(
+        "rounds, {} episodes, success {:.1}% so far",
+        so_far.episodes,
+        so_far.success_rate * 100.0
+    )
 }
 
 pub fn eval(args: &EvalArgs) -> ExitCode {
@@ -525,7 +599,40 @@ pub fn eval(args: &EvalArgs) -> ExitCode {
         success_at: args.success_at,
         seed: args.seed,
     };
-    match evaluate_run(&args.run_dir, &spec) {
+    let mode = Mode::for_stderr(args.quiet);
+    let evaluated = match &args.video {
+        None => evaluate_run_with(&args.run_dir, &spec, mode),
+        Some(dir) => {
+            let name = if args.transfer {
+                "eval-transfer.gif"
+            } else {
+                "eval.gif"
+            };
+            let path = dir.join(name);
+            let record = crate::commands::rollout::RecordSpec {
+                tiles: usize::from(args.video_envs),
+                rounds: 1,
+                tile_width: 320,
+                camera: crate::commands::rollout::CameraChoice::Task,
+            };
+            crate::commands::rollout::record_run(
+                &args.run_dir,
+                &spec,
+                args.envs,
+                &record,
+                &path,
+                mode,
+            )
+            .map(|(result, frames)| {
+                eprintln!(
+                    "video of the first episodes → {} ({frames} frames)",
+                    path.display()
+                );
+                result
+            })
+        }
+    };
+    match evaluated {
         Ok(result) => {
             if args.json {
                 println!("{}", serde_json::to_string(&result).unwrap_or_default());

@@ -46,6 +46,34 @@ pub struct StageInput<'a> {
     pub task_dir: &'a Path,
     /// The plan's directory; assets go to `out_dir/real2sim/<cache key>/`.
     pub out_dir: &'a Path,
+    /// Told of every mesh source as its fit finishes (from the fitting threads).
+    pub progress: Option<&'a (dyn Fn(&SourceProgress) + Sync)>,
+}
+
+/// One mesh source's fit has finished.
+#[derive(Debug, Clone)]
+pub struct SourceProgress {
+    /// The source, as the report names it (`generated`, `reference`, `poisson_from_view`, …).
+    pub source: String,
+    /// Fits finished so far, of `total`.
+    pub done: usize,
+    pub total: usize,
+    pub seconds: f64,
+    /// Taken from the cache.
+    pub cached: bool,
+    /// The fit failed (its diagnostic follows with the others).
+    pub failed: bool,
+}
+
+/// The name of a mesh source.
+fn source_name(mesh: &ObjectMesh) -> &'static str {
+    match mesh {
+        ObjectMesh::Generated { .. } => "generated",
+        ObjectMesh::ImageTo3d => "image_to_3d",
+        ObjectMesh::Reference { .. } => "reference",
+        ObjectMesh::PoissonFromView => "poisson_from_view",
+        ObjectMesh::NearestInLibrary { .. } => "nearest_in_library",
+    }
 }
 
 /// What the stage found for one mesh source, as `zerobot real2sim --json` prints it.
@@ -171,12 +199,25 @@ pub fn run_stage(plan: &mut Plan, input: &StageInput) -> Result<Staged, Vec<Diag
     let fits: Vec<(Result<Fitted, Diagnostic>, f64)> = {
         use rayon::prelude::*;
         let plan: &Plan = plan;
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let total = sources.len();
         sources
             .par_iter()
             .map(|(mesh, _)| {
                 let started = Instant::now();
                 let fitted = fit_source(mesh, &seen, &view, plan, input, &view_key, max_hulls);
-                (fitted, started.elapsed().as_secs_f64())
+                let seconds = started.elapsed().as_secs_f64();
+                if let Some(report) = input.progress {
+                    report(&SourceProgress {
+                        source: source_name(mesh).to_owned(),
+                        done: done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+                        total,
+                        seconds,
+                        cached: fitted.as_ref().is_ok_and(|f| f.from_cache),
+                        failed: fitted.is_err(),
+                    });
+                }
+                (fitted, seconds)
             })
             .collect()
     };

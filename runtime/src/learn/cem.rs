@@ -29,8 +29,8 @@ use zerobot_compiler::plan::CemConfig;
 
 use crate::env::Action;
 use crate::error::{BuildError, EnvError};
-use crate::learn::episodes::Learner;
-use crate::learn::eval::{EVAL_SEED_BASE, EvalResult, eval_seeds, result_of};
+use crate::learn::episodes::{EpisodeObserver, Learner, Unobserved};
+use crate::learn::eval::{EVAL_SEED_BASE, EvalHooks, EvalResult, eval_seeds, result_of};
 use crate::learn::train::{
     EVAL_EVERY, EVAL_WINDOW, IterationProgress, ProgressDetail, SUCCESS_WINDOW, TrainError,
     TrainOptions, TrainOutcome, checkpoint_dir, io, open_metrics, push_outcomes, success_share,
@@ -92,8 +92,19 @@ pub fn run_sequences(
     seeds: &[u64],
     sequences: &[&[f32]],
 ) -> Result<Vec<SequenceOutcome>, EnvError> {
+    run_sequences_observed(learner, seeds, sequences, &mut Unobserved)
+}
+
+/// [`run_sequences`], with `observer` told of the start and every step.
+pub fn run_sequences_observed(
+    learner: &mut Learner,
+    seeds: &[u64],
+    sequences: &[&[f32]],
+    observer: &mut dyn EpisodeObserver,
+) -> Result<Vec<SequenceOutcome>, EnvError> {
     let n = learner.num_envs();
     learner.vec_env.reset(seeds)?;
+    observer.started(&learner.vec_env);
     let a = learner.action_size;
     let mut outcomes = vec![SequenceOutcome::default(); n];
     let mut active = vec![true; n];
@@ -108,6 +119,8 @@ pub fn run_sequences(
             break;
         }
         let result = learner.vec_env.step_masked(&actions)?;
+        let live: Vec<usize> = (0..n).filter(|&i| actions[i].is_some()).collect();
+        observer.stepped(&learner.vec_env, &live, &result);
         for i in (0..n).filter(|&i| actions[i].is_some()) {
             let outcome = &mut outcomes[i];
             outcome.episode_return += f64::from(result.rewards[i]);
@@ -428,14 +441,36 @@ pub fn evaluate_sequence(
     episodes: usize,
     seed: u64,
 ) -> Result<EvalResult, EnvError> {
+    let mut hooks = EvalHooks {
+        observer: &mut Unobserved,
+        observed_rounds: 0,
+        on_round: &mut |_, _| {},
+    };
+    evaluate_sequence_observed(learner, sequence, episodes, seed, &mut hooks)
+}
+
+/// [`evaluate_sequence`], watched by `hooks`.
+pub fn evaluate_sequence_observed(
+    learner: &mut Learner,
+    sequence: &[f32],
+    episodes: usize,
+    seed: u64,
+    hooks: &mut EvalHooks,
+) -> Result<EvalResult, EnvError> {
     let n = learner.num_envs();
     let rows = vec![sequence; n];
     let (mut successes, mut total, mut returns) = (0usize, 0usize, 0.0f64);
     for round in 0..episodes {
-        let outcomes = run_sequences(learner, &eval_seeds(seed, round, n), &rows)?;
+        let seeds = eval_seeds(seed, round, n);
+        let outcomes = if round < hooks.observed_rounds {
+            run_sequences_observed(learner, &seeds, &rows, hooks.observer)?
+        } else {
+            run_sequences(learner, &seeds, &rows)?
+        };
         successes += outcomes.iter().filter(|o| o.success).count();
         total += outcomes.len();
         returns += outcomes.iter().map(|o| o.episode_return).sum::<f64>();
+        (hooks.on_round)(round + 1, &result_of(successes, total, returns));
     }
     Ok(result_of(successes, total, returns))
 }

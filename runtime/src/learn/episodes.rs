@@ -22,7 +22,7 @@ use crate::learn::normalize::RunningMeanStd;
 use crate::learn::ppo::gaussian_log_prob;
 use crate::learn::select::{argmax, sample_index, selection_probabilities};
 use crate::math::SplitMix64;
-use crate::vec_env::VecEnv;
+use crate::vec_env::{StepResult, VecEnv};
 use crate::world::EnvConfig;
 use zerobot_compiler::plan::{ActionKind, ContactSelection};
 
@@ -63,7 +63,9 @@ impl Learner {
         num_envs: usize,
         threads: Option<usize>,
     ) -> Result<Learner, BuildError> {
-        let vec_env = VecEnv::with_context(context, num_envs, threads)?;
+        let mut vec_env = VecEnv::with_context(context, num_envs, threads)?;
+        // Every round of episodes starts with a reset of all envs: one on finishing is wasted.
+        vec_env.set_auto_reset(false);
         let space = &config.train.action_space;
         let contact_mode = space.kind == ActionKind::Contact;
         let stages: Vec<(Vec<ContactKind>, u32)> = space
@@ -161,7 +163,77 @@ pub struct Acting<'a> {
     /// The uniform share K and temperature T of the contact selection (training).
     pub uniform_k: f64,
     pub temperature: f64,
+    /// Where the contact sampler's draws come from.
+    pub streams: Streams,
 }
+
+/// The random streams of the contact decisions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Streams {
+    /// One seed per decision step, drawn from the run's generator and split by env index
+    /// (training: the draws follow the run).
+    Shared,
+    /// A stream per episode seed and decision (evaluation and the deployed controller): an
+    /// episode's contacts depend on its own seed only, not on how many envs run beside it, so
+    /// `zerobot act` driven through the same episode reproduces `zerobot eval` exactly.
+    PerEpisode,
+}
+
+/// Key of the per-episode decision streams (distinct from the env's own reset and tracker
+/// streams of the same seed).
+const DECISION_STREAM: u64 = 0xC0_47AC_7D3C_1510;
+
+/// The draws of contact decision `decision` (its `level`-th octree level; 0 for the surface
+/// sampler) in the episode of `episode_seed`, as [`Streams::PerEpisode`] takes them.
+pub fn episode_decision_stream(episode_seed: u64, decision: u32, level: u64) -> SplitMix64 {
+    SplitMix64::for_stream(
+        episode_seed ^ DECISION_STREAM,
+        (u64::from(decision) << 8) | (level & 0xFF),
+    )
+}
+
+/// The seeds a decision step's draws come from, per env.
+pub struct DecisionKeys<'a> {
+    /// The step's seed from the run's generator ([`Streams::Shared`]).
+    pub shared: u64,
+    /// Per env: the episode's seed and how many decisions it has taken so far
+    /// ([`Streams::PerEpisode`]); `None` for shared streams.
+    pub per_episode: Option<(&'a [u64], &'a [u32])>,
+}
+
+impl DecisionKeys<'_> {
+    fn stream(&self, env: usize, level: u64) -> SplitMix64 {
+        match self.per_episode {
+            Some((seeds, decisions)) => episode_decision_stream(
+                seeds.get(env).copied().unwrap_or(0),
+                decisions.get(env).copied().unwrap_or(0),
+                level,
+            ),
+            None => SplitMix64::for_stream(
+                self.shared
+                    .wrapping_add(level.wrapping_mul(0x9E37_79B9_7F4A_7C15)),
+                env as u64,
+            ),
+        }
+    }
+}
+
+/// What an observer of [`run_episodes_observed`] sees: the video recorder's hooks. Each does
+/// nothing unless overridden. The vector env does not reset a finished env before the next
+/// round, so `stepped` sees every env as its step left it.
+pub trait EpisodeObserver {
+    /// After the reset, before the first decision.
+    fn started(&mut self, _vec_env: &VecEnv) {}
+    /// The contact chosen for `env` (after its teleport, or its refusal).
+    fn contact(&mut self, _vec_env: &VecEnv, _env: usize, _candidate: &Candidate, _refused: bool) {}
+    /// After a control step of the envs in `live`.
+    fn stepped(&mut self, _vec_env: &VecEnv, _live: &[usize], _result: &StepResult) {}
+}
+
+/// The observer that watches nothing.
+pub struct Unobserved;
+
+impl EpisodeObserver for Unobserved {}
 
 /// One env's episode as PPO needs it.
 #[derive(Debug, Clone, Default)]
@@ -222,9 +294,21 @@ pub fn run_episodes(
     acting: &Acting,
     rng: &mut SplitMix64,
 ) -> Result<Rollout, EnvError> {
+    run_episodes_observed(learner, seeds, acting, rng, &mut Unobserved)
+}
+
+/// [`run_episodes`], with `observer` told of every start, contact and step.
+pub fn run_episodes_observed(
+    learner: &mut Learner,
+    seeds: &[u64],
+    acting: &Acting,
+    rng: &mut SplitMix64,
+    observer: &mut dyn EpisodeObserver,
+) -> Result<Rollout, EnvError> {
     let n = learner.num_envs();
     let device = acting.model.log_std.val().device();
     learner.vec_env.reset(seeds)?;
+    observer.started(&learner.vec_env);
     let log_std = host(acting.model.log_std.val());
     let mut rollout = Rollout {
         trajectories: vec![Trajectory::default(); n],
@@ -235,37 +319,35 @@ pub fn run_episodes(
     let mut segment_step = vec![0u32; n];
     let mut finals: Vec<Option<Vec<f32>>> = vec![None; n];
     let mut contacts: Vec<Option<ContactKind>> = vec![None; n];
+    let mut decisions = vec![0u32; n];
     for _ in 0..learner.episode_steps {
         if !active.iter().any(|&a| a) {
             break;
         }
         if learner.contact_mode {
             let needs: Vec<bool> = (0..n).map(|i| active[i] && segment_step[i] == 0).collect();
-            choose_contacts(
-                learner,
-                &needs,
-                &stage,
-                acting,
-                rng,
-                &mut rollout,
-                &mut contacts,
-            )?;
+            if needs.iter().any(|&b| b) {
+                let keys = DecisionKeys {
+                    shared: rng.next_u64(),
+                    per_episode: (acting.streams == Streams::PerEpisode)
+                        .then_some((seeds, decisions.as_slice())),
+                };
+                let chosen =
+                    choose_contacts(learner, &needs, &stage, acting, rng, &mut rollout, &keys)?;
+                for (i, candidate) in chosen.iter().enumerate().filter(|(i, _)| needs[*i]) {
+                    decisions[i] += 1;
+                    let refused = teleport(learner, i, candidate.as_ref(), &mut rollout)?;
+                    contacts[i] = candidate.as_ref().filter(|_| !refused).map(|c| c.kind);
+                    if let Some(c) = candidate {
+                        observer.contact(&learner.vec_env, i, c, refused);
+                    }
+                }
+            }
         }
         let live: Vec<usize> = (0..n).filter(|&i| active[i]).collect();
         let states = learner.vec_env.states();
         let raw: Vec<Vec<f32>> = live.iter().map(|&i| states[i].clone()).collect();
-        let normalized: Vec<Vec<f32>> = raw
-            .iter()
-            .map(|s| acting.observations.normalize(s))
-            .collect();
-        let obs = matrix(
-            normalized.concat(),
-            live.len(),
-            learner.observation_size,
-            &device,
-        );
-        let means = host(acting.model.policy.forward(obs.clone()));
-        let values = host(acting.model.values(obs));
+        let (normalized, means, values) = policy_outputs(learner, acting, &raw);
         let a = learner.action_size;
         let mut actions: Vec<Option<Action>> = vec![None; n];
         for (row, &i) in live.iter().enumerate() {
@@ -291,6 +373,7 @@ pub fn run_episodes(
             rollout.trajectories[i].observations.push(z);
         }
         let result = learner.vec_env.step_masked(&actions)?;
+        observer.stepped(&learner.vec_env, &live, &result);
         rollout.env_steps += live.len();
         for &i in &live {
             let trajectory = &mut rollout.trajectories[i];
@@ -345,33 +428,53 @@ pub fn run_episodes(
     Ok(rollout)
 }
 
-/// Samples candidates for the envs that `needs`, scores them with V(s′), picks one each and
-/// teleports the gripper there.
-fn choose_contacts(
-    learner: &mut Learner,
+/// The normalised rows of the raw states `raw`, and the policy's mean actions and V for them
+/// (row-major, one row per state).
+pub fn policy_outputs(
+    learner: &Learner,
+    acting: &Acting,
+    raw: &[Vec<f32>],
+) -> (Vec<Vec<f32>>, Vec<f32>, Vec<f32>) {
+    let device = acting.model.log_std.val().device();
+    let normalized: Vec<Vec<f32>> = raw
+        .iter()
+        .map(|s| acting.observations.normalize(s))
+        .collect();
+    let obs = matrix(
+        normalized.concat(),
+        raw.len(),
+        learner.observation_size,
+        &device,
+    );
+    let means = host(acting.model.policy.forward(obs.clone()));
+    let values = host(acting.model.values(obs));
+    (normalized, means, values)
+}
+
+/// Samples candidates for the envs that `needs` (stage `stage[i]`'s contact types), scores them
+/// with V(s′) and picks one each: argmax at test time, else a draw from the softmax/uniform
+/// mixture. `None` for an env with no valid candidate (or that needs none).
+pub fn choose_contacts(
+    learner: &Learner,
     needs: &[bool],
     stage: &[usize],
     acting: &Acting,
     rng: &mut SplitMix64,
     rollout: &mut Rollout,
-    contacts: &mut [Option<ContactKind>],
-) -> Result<(), EnvError> {
-    if !needs.iter().any(|&b| b) {
-        return Ok(());
-    }
+    keys: &DecisionKeys,
+) -> Result<Vec<Option<Candidate>>, EnvError> {
     if learner.octree {
-        return choose_octree_contacts(learner, needs, stage, acting, rng, rollout, contacts);
+        return choose_octree_contacts(learner, needs, stage, acting, rng, rollout, keys);
     }
-    let decision_seed = rng.next_u64();
     let sampler = &learner.sampler;
     let stages = &learner.stages;
     let count = learner.candidates;
     let per_env = learner.vec_env.map_envs(|i, env, context| {
-        if !needs[i] {
+        if !needs.get(i).copied().unwrap_or(false) {
             return (Vec::new(), Vec::new(), 0);
         }
         let kinds = stages.get(stage[i]).map(|s| s.0.as_slice()).unwrap_or(&[]);
-        let mut stream = SplitMix64::for_stream(decision_seed, i as u64);
+        let mut stream = keys.stream(i, 0);
         let sampled = sampler.sample(env, context, kinds, count, &mut stream);
         let base = env.state_values(context);
         let states: Vec<Vec<f32>> = sampled
@@ -394,16 +497,16 @@ fn choose_contacts(
         .collect();
     let values = batch_values(learner, acting, rows, total);
     let mut offset = 0;
-    for (i, (candidates, _, _)) in per_env.iter().enumerate() {
+    let mut chosen = vec![None; needs.len()];
+    for (i, (candidates, _, _)) in per_env.into_iter().enumerate() {
         if !needs[i] {
             continue;
         }
         let scores = &values[offset..offset + candidates.len()];
         offset += candidates.len();
-        let chosen = pick(acting, scores, rng).map(|k| &candidates[k]);
-        teleport(learner, i, chosen, rollout, contacts)?;
+        chosen[i] = pick(acting, scores, rng).and_then(|k| candidates.into_iter().nth(k));
     }
-    Ok(())
+    Ok(chosen)
 }
 
 /// V of `total` normalised imagined states (`rows`, row-major), in one batch.
@@ -433,33 +536,31 @@ fn pick(acting: &Acting, scores: &[f32], rng: &mut SplitMix64) -> Option<usize> 
 }
 
 /// Teleports env `i`'s gripper into `chosen`; with none (or a teleport that would collide) the
-/// gripper stays and the decision counts as having no valid contact.
+/// gripper stays and the decision counts as having no valid contact. Returns whether the world
+/// refused the chosen contact.
 fn teleport(
     learner: &mut Learner,
     i: usize,
     chosen: Option<&Candidate>,
     rollout: &mut Rollout,
-    contacts: &mut [Option<ContactKind>],
-) -> Result<(), EnvError> {
+) -> Result<bool, EnvError> {
     let Some(c) = chosen else {
         rollout.no_valid_contact += 1;
-        contacts[i] = None;
-        return Ok(());
+        return Ok(false);
     };
     rollout.contacts_chosen += 1;
     match learner
         .vec_env
         .teleport_gripper(i, c.world_from_palm, c.kind.open())
     {
-        Ok(()) => contacts[i] = Some(c.kind),
+        Ok(()) => Ok(false),
         Err(EnvError::TeleportCollides { .. }) => {
             rollout.no_valid_contact += 1;
             rollout.contacts_refused += 1;
-            contacts[i] = None;
+            Ok(true)
         }
-        Err(other) => return Err(other),
+        Err(other) => Err(other),
     }
-    Ok(())
 }
 
 /// CRL-Octree: for each env that needs a contact, [`OCTREE_LEVELS`] rounds of scoring a
@@ -468,15 +569,14 @@ fn teleport(
 /// (argmax at test time, the softmax/uniform mixture in training). The gripper teleports to the
 /// last chosen candidate; a level with no valid octant ends the zoom at the level above.
 fn choose_octree_contacts(
-    learner: &mut Learner,
+    learner: &Learner,
     needs: &[bool],
     stage: &[usize],
     acting: &Acting,
     rng: &mut SplitMix64,
     rollout: &mut Rollout,
-    contacts: &mut [Option<ContactKind>],
-) -> Result<(), EnvError> {
-    let decision_seed = rng.next_u64();
+    keys: &DecisionKeys,
+) -> Result<Vec<Option<Candidate>>, EnvError> {
     let root = Cell::workspace(learner.vec_env.context());
     let mut cells: Vec<Option<Cell>> = needs.iter().map(|&b| b.then_some(root)).collect();
     let mut chosen: Vec<Option<Candidate>> = vec![None; needs.len()];
@@ -485,13 +585,12 @@ fn choose_octree_contacts(
             break;
         }
         let (sampler, stages, cells_now) = (&learner.sampler, &learner.stages, &cells);
-        let level_seed = decision_seed.wrapping_add(level.wrapping_mul(0x9E37_79B9_7F4A_7C15));
         let per_env = learner.vec_env.map_envs(|i, env, context| {
             let kinds = stages.get(stage[i]).map(|s| s.0.as_slice()).unwrap_or(&[]);
             let Some(cell) = cells_now[i].filter(|_| !kinds.is_empty()) else {
                 return (Vec::new(), Vec::new());
             };
-            let mut stream = SplitMix64::for_stream(level_seed, i as u64);
+            let mut stream = keys.stream(i, level);
             let base = env.state_values(context);
             let mut found = Vec::new();
             let mut states = Vec::new();
@@ -533,8 +632,5 @@ fn choose_octree_contacts(
             }
         }
     }
-    for i in (0..needs.len()).filter(|&i| needs[i]) {
-        teleport(learner, i, chosen[i].as_ref(), rollout, contacts)?;
-    }
-    Ok(())
+    Ok(chosen)
 }

@@ -4,7 +4,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::EnvError;
-use crate::learn::episodes::{Acting, Learner, run_episodes};
+use crate::learn::episodes::{
+    Acting, EpisodeObserver, Learner, Streams, Unobserved, run_episodes_observed,
+};
 use crate::learn::net::ActorCritic;
 use crate::learn::normalize::RunningMeanStd;
 use crate::math::SplitMix64;
@@ -49,24 +51,56 @@ pub fn evaluate(
     episodes: usize,
     seed: u64,
 ) -> Result<EvalResult, EnvError> {
+    let mut hooks = EvalHooks {
+        observer: &mut Unobserved,
+        observed_rounds: 0,
+        on_round: &mut |_, _| {},
+    };
+    evaluate_observed(learner, model, observations, episodes, seed, &mut hooks)
+}
+
+/// What watches an evaluation: an observer of its first rounds (the video), and a callback after
+/// every round with the rounds done and the result so far (progress).
+pub struct EvalHooks<'a> {
+    pub observer: &'a mut dyn EpisodeObserver,
+    pub observed_rounds: usize,
+    pub on_round: &'a mut dyn FnMut(usize, &EvalResult),
+}
+
+/// [`evaluate`], watched by `hooks`.
+pub fn evaluate_observed(
+    learner: &mut Learner,
+    model: &ActorCritic,
+    observations: &RunningMeanStd,
+    episodes: usize,
+    seed: u64,
+    hooks: &mut EvalHooks,
+) -> Result<EvalResult, EnvError> {
     let acting = Acting {
         model,
         observations,
         deterministic: true,
         uniform_k: 0.0,
         temperature: 1.0,
+        streams: Streams::PerEpisode,
     };
     let n = learner.num_envs();
     let mut rng = SplitMix64::new(seed);
     let (mut successes, mut total, mut returns) = (0usize, 0usize, 0.0f64);
     let (mut chosen, mut refused) = (0usize, 0usize);
     for round in 0..episodes {
-        let rollout = run_episodes(learner, &eval_seeds(seed, round, n), &acting, &mut rng)?;
+        let seeds = eval_seeds(seed, round, n);
+        let rollout = if round < hooks.observed_rounds {
+            run_episodes_observed(learner, &seeds, &acting, &mut rng, hooks.observer)?
+        } else {
+            run_episodes_observed(learner, &seeds, &acting, &mut rng, &mut Unobserved)?
+        };
         successes += rollout.successes();
         total += rollout.trajectories.len();
         returns += rollout.mean_return() * rollout.trajectories.len() as f64;
         chosen += rollout.contacts_chosen;
         refused += rollout.contacts_refused;
+        (hooks.on_round)(round + 1, &result_of(successes, total, returns));
     }
     Ok(EvalResult {
         contacts_chosen: chosen,

@@ -20,7 +20,7 @@ use burn::tensor::{Bytes, Device};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{BuildError, EnvError};
-use crate::learn::episodes::{Acting, Learner, Rollout, run_episodes};
+use crate::learn::episodes::{Acting, Learner, Rollout, Streams, run_episodes};
 use crate::learn::net::ActorCritic;
 use crate::learn::normalize::{RewardScaler, RunningMeanStd};
 use crate::learn::ppo::{Batch, Hyper, UpdateStats, gae, update};
@@ -470,6 +470,7 @@ impl Trainer {
                 deterministic: false,
                 uniform_k,
                 temperature: self.config.train.action_space.sampler.temperature,
+                streams: Streams::Shared,
             };
             let mut all = Rollout::default();
             let episodes_per_env =
@@ -606,6 +607,7 @@ impl Trainer {
             deterministic: true,
             uniform_k: 0.0,
             temperature: 1.0,
+            streams: Streams::Shared,
         };
         let mut rng = SplitMix64::new(seed);
         let rollout = run_episodes(&mut self.learner, &seeds, &acting, &mut rng)?;
