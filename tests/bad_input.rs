@@ -75,7 +75,12 @@ fn a_goal_inside_the_table_is_a_warning_and_the_compile_goes_on() {
     assert_eq!(code, Some(0), "{text}");
     // A first compile says which mesh sources it fitted, one line each, before the warnings.
     let fits: Vec<&str> = text.lines().filter(|l| is_fit_progress(l)).collect();
-    for source in ["generated", "reference", "poisson_from_view", "nearest_in_library"] {
+    for source in [
+        "generated",
+        "reference",
+        "poisson_from_view",
+        "nearest_in_library",
+    ] {
         assert_eq!(
             fits.iter()
                 .filter(|l| l.starts_with(&format!("real2sim: {source} fitted in ")))

@@ -11,7 +11,7 @@ use std::path::Path;
 
 use rapier3d::math::{Pose, Vector};
 use rapier3d::prelude::*;
-use zerobot_compiler::plan::{ArticulationConfig, JointType, LinkAsset};
+use zerobot_plan::{ArticulationConfig, JointType, LinkAsset};
 
 use crate::error::BuildError;
 use crate::math::pose_from_plan;

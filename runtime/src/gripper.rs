@@ -15,7 +15,7 @@ use std::path::Path;
 
 use rapier3d::math::{Pose, Vector};
 use rapier3d::prelude::*;
-use zerobot_compiler::plan::GripperConfig;
+use zerobot_plan::GripperConfig;
 
 use crate::error::BuildError;
 use crate::urdf::{self, MeshUse, UrdfSource};

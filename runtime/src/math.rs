@@ -2,7 +2,7 @@
 //! glam), clamping of action vectors, and the small seeded RNG the resets draw from.
 
 use rapier3d::math::{Pose, Rotation, Vector};
-use zerobot_compiler::plan;
+use zerobot_plan as plan;
 
 /// A plan pose as a rapier pose. The quaternion is renormalised: the plan stores unit quaternions,
 /// but f64 → f32 rounding would leave them a hair off.
@@ -52,7 +52,7 @@ pub fn pose_is_finite(pose: &Pose) -> bool {
 }
 
 /// The seeded generator shared with the compiler's real2sim stage.
-pub use zerobot_compiler::real2sim::rng::SplitMix64;
+pub use zerobot_plan::rng::SplitMix64;
 
 #[cfg(test)]
 mod tests {

@@ -12,7 +12,7 @@ use rapier3d::parry::bounding_volume::Aabb;
 use rapier3d::parry::query::{Ray, RayCast};
 use rapier3d::prelude::SharedShape;
 use rayon::prelude::*;
-use zerobot_compiler::plan::ViewConfig;
+use zerobot_plan::ViewConfig;
 
 use crate::articulation::{ArticulationModel, JointKind};
 use crate::env::{Env, HOME_HEIGHT};

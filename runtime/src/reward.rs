@@ -2,7 +2,7 @@
 //! world); the reward is −mean‖flow_p‖. And the plan's success criteria.
 
 use rapier3d::math::{Pose, Vector};
-use zerobot_compiler::plan::SuccessConfig;
+use zerobot_plan::SuccessConfig;
 
 use crate::math::{SplitMix64, rotation_angle};
 use crate::shapes::{AreaSampler, Mesh};

@@ -5,8 +5,8 @@ use std::path::Path;
 
 use rapier3d::math::{Pose, Rotation, Vector};
 use rapier3d::prelude::SharedShape;
-use zerobot_compiler::inputs::mesh::load_mesh;
-use zerobot_compiler::plan::Shape;
+use zerobot_plan::Shape;
+use zerobot_plan::inputs::mesh::load_mesh;
 
 use crate::error::BuildError;
 use crate::math::SplitMix64;

@@ -1,7 +1,7 @@
 //! The paper's state vector, laid out in the plan's `train.observation` order.
 
 use rapier3d::math::{Pose, Rotation, Vector};
-use zerobot_compiler::plan::ObservationPart;
+use zerobot_plan::ObservationPart;
 
 use crate::error::BuildError;
 use crate::math::quat_wxyz;
@@ -26,21 +26,23 @@ pub enum Part {
 }
 
 impl Part {
+    /// The part named `name` in the plan, and its size (the plan crate's table).
     fn from_name(name: &str) -> Option<(Part, u32)> {
-        Some(match name {
-            "object_position" => (Part::ObjectPosition, 3),
-            "object_quat_wxyz" => (Part::ObjectQuat, 4),
-            "left_finger_position" => (Part::LeftFingerPosition, 3),
-            "right_finger_position" => (Part::RightFingerPosition, 3),
-            "gripper_quat_wxyz" => (Part::GripperQuat, 4),
-            "gripper_closed" => (Part::GripperClosed, 1),
-            "goal_position" => (Part::GoalPosition, 3),
-            "goal_quat_wxyz" => (Part::GoalQuat, 4),
-            "joint_position" => (Part::JointPosition, 1),
-            "tracked_link_position" => (Part::TrackedLinkPosition, 3),
-            "tracked_link_quat_wxyz" => (Part::TrackedLinkQuat, 4),
+        let part = match name {
+            "object_position" => Part::ObjectPosition,
+            "object_quat_wxyz" => Part::ObjectQuat,
+            "left_finger_position" => Part::LeftFingerPosition,
+            "right_finger_position" => Part::RightFingerPosition,
+            "gripper_quat_wxyz" => Part::GripperQuat,
+            "gripper_closed" => Part::GripperClosed,
+            "goal_position" => Part::GoalPosition,
+            "goal_quat_wxyz" => Part::GoalQuat,
+            "joint_position" => Part::JointPosition,
+            "tracked_link_position" => Part::TrackedLinkPosition,
+            "tracked_link_quat_wxyz" => Part::TrackedLinkQuat,
             _ => return None,
-        })
+        };
+        Some((part, zerobot_plan::observation_part_size(name)?))
     }
 }
 

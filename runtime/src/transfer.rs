@@ -25,7 +25,7 @@ use rapier3d::math::{Pose, Rotation, Vector};
 use crate::error::BuildError;
 use crate::math::{SplitMix64, rotation_from_rotvec};
 use crate::reward::FlowPoints;
-use zerobot_compiler::plan::LinkGeometry;
+use zerobot_plan::LinkGeometry;
 
 use crate::world::{EnvConfig, Scene};
 

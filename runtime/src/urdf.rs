@@ -11,7 +11,7 @@ use crate::shapes::Mesh;
 
 /// The URDF text of `builtin:franka_hand`, shipped with the crate.
 pub const FRANKA_HAND_URDF: &str = include_str!("../assets/franka_hand.urdf");
-pub const BUILTIN_FRANKA_HAND: &str = "builtin:franka_hand";
+pub const BUILTIN_FRANKA_HAND: &str = zerobot_plan::defaults::BUILTIN_GRIPPER;
 
 /// A parsed URDF and the directory its mesh file names are relative to.
 pub struct UrdfSource {
@@ -36,7 +36,7 @@ pub fn read_urdf(spec: &str, base_dir: &Path) -> Result<UrdfSource, BuildError> 
     let path = base_dir.join(spec);
     // The compiler's reader: the same size limit and the same guard against a parser panic as
     // when the task was compiled (the file may have changed since).
-    let robot = zerobot_compiler::inputs::urdf::load_urdf(&path).map_err(|e| BuildError::Urdf {
+    let robot = zerobot_plan::inputs::urdf::load_urdf(&path).map_err(|e| BuildError::Urdf {
         path: path.display().to_string(),
         reason: e.to_string(),
     })?;
@@ -177,7 +177,7 @@ mod tests {
         let dir = tempfile::TempDir::new().unwrap();
         let file = std::fs::File::create(dir.path().join("huge.urdf")).unwrap();
         // Sparse: no disk is used, and nothing is read.
-        file.set_len(zerobot_compiler::inputs::MAX_INPUT_BYTES + 1)
+        file.set_len(zerobot_plan::inputs::MAX_INPUT_BYTES + 1)
             .unwrap();
         let reason = reason(read_urdf("huge.urdf", dir.path()));
         assert!(reason.contains("larger than the limit"), "{reason}");

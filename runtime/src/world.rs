@@ -21,14 +21,14 @@ use std::sync::Arc;
 
 use rapier3d::math::{Pose, Vector};
 use rapier3d::prelude::*;
-use zerobot_compiler::plan::{LinkGeometry, SimConfig, TrainConfig};
+use zerobot_plan::{LinkGeometry, SimConfig, TrainConfig};
 
 use crate::articulation::{ArticulationHandles, ArticulationModel};
 use crate::error::BuildError;
 use crate::gripper::{GripperHandles, GripperModel};
 use crate::math::{pose_from_plan, vec3_from_f64};
 use crate::shapes::{Mesh, background_shape, clean_convex_hull};
-use zerobot_compiler::real2sim::decompose::read_hulls;
+use zerobot_plan::hulls::read_hulls;
 
 /// Everything a vector env is built from: one variant of a plan, with the directories its paths
 /// are relative to.
@@ -45,7 +45,7 @@ pub struct EnvConfig {
 impl EnvConfig {
     /// The variant `variant` of `plan`, whose `plan.json` lies in `plan_dir`.
     pub fn from_plan(
-        plan: &zerobot_compiler::Plan,
+        plan: &zerobot_plan::Plan,
         plan_dir: &Path,
         variant: &str,
     ) -> Result<EnvConfig, BuildError> {

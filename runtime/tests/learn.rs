@@ -6,7 +6,7 @@ mod common;
 
 use burn::module::Module;
 use burn::optim::AdamConfig;
-use zerobot_compiler::plan::{PpoConfig, StageConfig};
+use zerobot_plan::{PpoConfig, StageConfig};
 use zerobot_runtime::contact::{
     Cell, ContactKind, ContactSampler, MAX_PUSH_TILT, OCTREE_LEVELS, octree_candidate,
 };
@@ -364,8 +364,7 @@ fn octree_cells_tile_their_parent_and_their_candidates_are_collision_free() {
 #[test]
 fn the_octree_variant_trains_with_zoomed_contacts() {
     let mut config = small_config(&["push"]);
-    config.train.action_space.contact_selection =
-        zerobot_compiler::plan::ContactSelection::OctreeZoom;
+    config.train.action_space.contact_selection = zerobot_plan::ContactSelection::OctreeZoom;
     let dir = tempfile::tempdir().expect("tempdir");
     let mut options = tiny_options(Some(1));
     options.envs = Some(4);
@@ -395,9 +394,9 @@ fn tiny_options(max_iterations: Option<u64>) -> TrainOptions {
 /// (a small population and short episodes).
 fn cem_config() -> EnvConfig {
     let mut config = small_config(&[]);
-    config.train.algorithm = zerobot_compiler::plan::Algorithm::Cem;
+    config.train.algorithm = zerobot_plan::Algorithm::Cem;
     config.train.ppo = None;
-    config.train.cem = Some(zerobot_compiler::plan::CemConfig {
+    config.train.cem = Some(zerobot_plan::CemConfig {
         population: 12,
         elites: 3,
         iterations: 1000,
@@ -405,8 +404,8 @@ fn cem_config() -> EnvConfig {
     });
     config.train.episode_steps = 6;
     let space = &mut config.train.action_space;
-    space.kind = zerobot_compiler::plan::ActionKind::Cartesian;
-    space.contact_selection = zerobot_compiler::plan::ContactSelection::None;
+    space.kind = zerobot_plan::ActionKind::Cartesian;
+    space.contact_selection = zerobot_plan::ContactSelection::None;
     space.residual_on_goal_flow = false;
     config.train.reward.contact_reward_scale = 1.0;
     config

@@ -285,7 +285,7 @@ fn state_has_the_plan_layout_and_the_episode_ends_on_success() {
 
 #[test]
 fn object_collides_with_the_plans_convex_decomposition() {
-    use zerobot_compiler::real2sim::decompose::{ConvexHull, write_hulls};
+    use zerobot_plan::hulls::{ConvexHull, write_hulls};
     // The can as two stacked half-height boxes (an 8-vertex hull each), written in the
     // compiler's hull format next to a plan directory.
     let dir = tempfile::tempdir().expect("tempdir");

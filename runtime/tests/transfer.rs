@@ -5,7 +5,7 @@ mod common;
 use std::path::Path;
 
 use burn::module::Module;
-use zerobot_compiler::plan::{self, StageConfig};
+use zerobot_plan::{self as plan, StageConfig};
 use zerobot_runtime::env::EnvContext;
 use zerobot_runtime::learn::episodes::{Acting, Learner, Streams, run_episodes};
 use zerobot_runtime::learn::eval::{EvalResult, eval_seeds, evaluate};

@@ -73,7 +73,7 @@ pub struct TrainingSpec {
     #[serde(default)]
     #[schemars(range(min = 1, max = 100000))]
     pub flow_points: Option<Sp<u32>>,
-    /// Residual actions are added to the goal-flow vector scaled by this. Default 0.1.
+    /// Residual actions are added to the goal-flow vector scaled by this. Default 0.3.
     #[serde(default)]
     #[schemars(range(min = 0))]
     pub flow_action_scale: Option<Sp<f64>>,
@@ -101,7 +101,7 @@ pub struct TrainingSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PpoSpec {
-    /// Adam learning rate. Default 0.0003.
+    /// Adam learning rate. Default 0.001.
     #[serde(default)]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub learning_rate: Option<Sp<f64>>,
@@ -160,7 +160,7 @@ pub struct ContactSamplerSpec {
     #[serde(default)]
     #[schemars(range(min = 0, max = 1))]
     pub uniform_k: Option<Sp<f64>>,
-    /// Softmax temperature T over values. Default 1.
+    /// Softmax temperature T over values. Default 0.1.
     #[serde(default)]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub temperature: Option<Sp<f64>>,
@@ -172,8 +172,8 @@ pub struct ContactSamplerSpec {
     #[serde(default)]
     #[schemars(range(min = 0, max = 1))]
     pub warmup_k: Option<Sp<f64>>,
-    /// Penetration allowed between the gripper and the object at a contact pose, metres.
-    /// Default 0.005.
+    /// Extra standoff between the gripper and the object's surface at a push contact pose (added
+    /// to the fingertip's own clearance), metres. Default 0.005.
     #[serde(default)]
     #[schemars(range(min = 0))]
     pub contact_margin: Option<Sp<f64>>,

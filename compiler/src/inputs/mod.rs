@@ -1,19 +1,18 @@
-//! Decoding and checking the files a task file names: meshes, RGB/depth/mask images, URDFs.
+//! Decoding and checking the files a task file names: RGB/depth/mask images here; meshes and
+//! URDFs, which the runtime reads too, in the plan crate ([`zerobot_plan::inputs`]).
 //!
 //! Every loader returns a typed error whose `Display` is a one-line message a user can act on;
 //! the compiler turns those into located diagnostics. No loader panics on any input: files are
 //! size-checked before they are read, and third-party decoders run behind a panic guard.
 
 pub mod image;
-pub mod mesh;
-mod read;
-pub mod urdf;
+pub use zerobot_plan::inputs::{mesh, read, urdf};
 
 use std::fs::File;
 use std::io::BufReader;
 use std::path::Path;
 
-pub use read::MAX_INPUT_BYTES;
+pub use zerobot_plan::inputs::MAX_INPUT_BYTES;
 
 /// BLAKE3 hash of the file's bytes as lowercase hex (64 characters), read in a stream.
 ///

@@ -159,35 +159,7 @@ pub fn lower_task(input: &LowerInput) -> Result<Plan, Vec<Diagnostic>> {
     })
 }
 
-/// The paper's state vector, plus the goal when the start is randomised and the articulation's
-/// state when there is one.
-pub fn observation_layout(randomised: bool, articulated: bool) -> Vec<ObservationPart> {
-    let mut parts = vec![
-        ("object_position", 3),
-        ("object_quat_wxyz", 4),
-        ("left_finger_position", 3),
-        ("right_finger_position", 3),
-        ("gripper_quat_wxyz", 4),
-        ("gripper_closed", 1),
-    ];
-    if randomised {
-        parts.extend([("goal_position", 3), ("goal_quat_wxyz", 4)]);
-    }
-    if articulated {
-        parts.extend([
-            ("joint_position", 1),
-            ("tracked_link_position", 3),
-            ("tracked_link_quat_wxyz", 4),
-        ]);
-    }
-    parts
-        .into_iter()
-        .map(|(name, size)| ObservationPart {
-            name: name.to_owned(),
-            size,
-        })
-        .collect()
-}
+pub use zerobot_plan::observation_layout;
 
 fn lower_baselines(
     lowerer: &mut Lowerer,

@@ -14,6 +14,7 @@ use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 use crate::inputs::mesh::{MeshError, TriMesh, load_mesh};
 use crate::real2sim::cloud::PointCloud;
+use zerobot_plan::rng::SplitMix64;
 
 /// One mesh of the retrieval library, named by its file stem.
 #[derive(Debug, Clone, PartialEq)]
@@ -215,15 +216,15 @@ fn sample_surface(mesh: &TriMesh, count: usize, seed: u64) -> Vec<SurfaceSample>
     if total.is_nan() || total <= 0.0 {
         return Vec::new();
     }
-    let mut random = SplitMix64(seed);
+    let mut random = SplitMix64::new(seed);
     (0..count)
         .filter_map(|_| {
-            let target = random.uniform() * total;
+            let target = random.next_f64() * total;
             let index = cumulative
                 .partition_point(|&c| c < target)
                 .min(triangles.len() - 1);
             let [a, b, c] = triangles[index];
-            let (mut u, mut v) = (random.uniform(), random.uniform());
+            let (mut u, mut v) = (random.next_f64(), random.next_f64());
             if u + v > 1.0 {
                 (u, v) = (1.0 - u, 1.0 - v);
             }
@@ -317,11 +318,11 @@ impl Descriptor {
             return None;
         }
         let mut d2 = [0.0; D2_BINS];
-        let mut random = SplitMix64(PAIR_SEED);
+        let mut random = SplitMix64::new(PAIR_SEED);
         let n = points.len();
         for _ in 0..PAIRS {
-            let a = (random.uniform() * n as f64) as usize % n;
-            let b = (random.uniform() * n as f64) as usize % n;
+            let a = (random.next_f64() * n as f64) as usize % n;
+            let b = (random.next_f64() * n as f64) as usize % n;
             let distance = (points[a] - points[b]).norm() / extents[0];
             let bin = ((distance / D2_RANGE * D2_BINS as f64) as usize).min(D2_BINS - 1);
             d2[bin] += 1.0 / PAIRS as f64;
@@ -368,19 +369,6 @@ fn voxel_thinned(points: &[[f64; 3]]) -> Vec<Vector3<f64>> {
         .into_iter()
         .filter(|p| seen.insert(((p - lo) / voxel).map(|x| x.floor() as i64)))
         .collect()
-}
-
-/// SplitMix64: a fixed stream for a fixed seed, so rankings never change between runs.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
 }
 
 #[cfg(test)]

@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
-use zerobot_compiler::plan::CemConfig;
+use zerobot_plan::CemConfig;
 
 use crate::env::Action;
 use crate::error::{BuildError, EnvError};

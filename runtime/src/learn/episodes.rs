@@ -24,7 +24,7 @@ use crate::learn::select::{argmax, sample_index, selection_probabilities};
 use crate::math::SplitMix64;
 use crate::vec_env::{StepResult, VecEnv};
 use crate::world::EnvConfig;
-use zerobot_compiler::plan::{ActionKind, ContactSelection};
+use zerobot_plan::{ActionKind, ContactSelection};
 
 /// A vector env with the variant's action space around it.
 pub struct Learner {

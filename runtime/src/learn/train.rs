@@ -26,7 +26,7 @@ use crate::learn::normalize::{RewardScaler, RunningMeanStd};
 use crate::learn::ppo::{Batch, Hyper, UpdateStats, gae, update};
 use crate::math::SplitMix64;
 use crate::world::EnvConfig;
-use zerobot_compiler::plan::{Algorithm, PpoConfig};
+use zerobot_plan::{Algorithm, PpoConfig};
 
 /// The policy's initial log standard deviation (σ ≈ 0.37 of the step limit).
 pub const INITIAL_LOG_STD: f32 = -1.0;
@@ -190,24 +190,8 @@ pub enum Stopping {
     CheckpointEval { envs: usize, episodes: usize },
 }
 
-/// The PPO hyperparameters the trainer uses when the plan gives none.
-pub fn default_ppo() -> PpoConfig {
-    PpoConfig {
-        learning_rate: 1e-3,
-        gamma: 0.99,
-        gae_lambda: 0.95,
-        clip: 0.2,
-        rollout_steps: 16,
-        epochs: 5,
-        minibatches: 4,
-        value_coef: 0.5,
-        entropy_coef: 0.0,
-        max_grad_norm: 0.5,
-        hidden: vec![64, 64],
-        normalize_observations: true,
-        normalize_rewards: true,
-    }
-}
+/// The PPO hyperparameters the trainer uses when the plan gives none: the lowering's defaults.
+pub use zerobot_plan::defaults::default_ppo;
 
 /// The counters and statistics a checkpoint stores next to the networks and the optimiser.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use zerobot_compiler::plan::*;
+use zerobot_plan::*;
 use zerobot_runtime::EnvConfig;
 
 pub fn repo_root() -> PathBuf {
@@ -16,7 +16,7 @@ pub fn repo_root() -> PathBuf {
 
 /// The layout the compiler gives a task with a goal in the state (the tests vary the start).
 fn observation(articulated: bool) -> Vec<ObservationPart> {
-    zerobot_compiler::lower::variants::observation_layout(true, articulated)
+    zerobot_plan::observation_layout(true, articulated)
 }
 
 pub fn train_config(goal: Pose, success: SuccessConfig, articulated: bool) -> TrainConfig {
@@ -206,7 +206,7 @@ pub fn open_microwave() -> EnvConfig {
         },
         fixed_base: true,
         root_link: "body".into(),
-        geometry: zerobot_compiler::plan::LinkGeometry::Urdf,
+        geometry: zerobot_plan::LinkGeometry::Urdf,
         segmentation: Vec::new(),
     });
     let success = SuccessConfig {

@@ -11,13 +11,13 @@ pub const MAX_INPUT_BYTES: u64 = 256 * 1024 * 1024;
 
 /// Why a file could not be read into memory.
 #[derive(Debug)]
-pub(crate) enum ReadFailure {
+pub enum ReadFailure {
     Io { reason: String },
     TooLarge { bytes: u64, limit: u64 },
 }
 
 /// Reads the whole file, refusing it when it is larger than [`MAX_INPUT_BYTES`].
-pub(crate) fn read_bounded(path: &Path) -> Result<Vec<u8>, ReadFailure> {
+pub fn read_bounded(path: &Path) -> Result<Vec<u8>, ReadFailure> {
     let file = File::open(path).map_err(|error| ReadFailure::Io {
         reason: describe_io_error(&error),
     })?;
@@ -54,7 +54,7 @@ pub(crate) fn read_bounded(path: &Path) -> Result<Vec<u8>, ReadFailure> {
 }
 
 /// A short reason that tells a missing file from an unreadable one.
-pub(crate) fn describe_io_error(error: &std::io::Error) -> String {
+pub fn describe_io_error(error: &std::io::Error) -> String {
     match error.kind() {
         ErrorKind::NotFound => "file not found".to_string(),
         ErrorKind::PermissionDenied => "permission denied".to_string(),
@@ -67,7 +67,7 @@ pub(crate) fn describe_io_error(error: &std::io::Error) -> String {
 ///
 /// Last-resort guard: the decoders should return errors, but hostile bytes have made
 /// such crates index out of bounds before.
-pub(crate) fn guard_panics<T>(decode: impl FnOnce() -> T) -> Result<T, String> {
+pub fn guard_panics<T>(decode: impl FnOnce() -> T) -> Result<T, String> {
     catch_unwind(AssertUnwindSafe(decode))
         .map_err(|payload| format!("the decoder crashed ({})", panic_message(payload.as_ref())))
 }
