@@ -397,9 +397,17 @@ pub(crate) fn output_dir_for(task: &Path, output: Option<&Path>) -> PathBuf {
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "task".to_owned());
-            PathBuf::from("build").join(stem)
+            build_root().join(stem)
         }
     }
+}
+
+/// Where a task's plan and assets go when no directory is given: `$ZEROBOT_BUILD_DIR`, else
+/// `build/` in the working directory.
+pub(crate) fn build_root() -> PathBuf {
+    std::env::var_os("ZEROBOT_BUILD_DIR")
+        .filter(|d| !d.is_empty())
+        .map_or_else(|| PathBuf::from("build"), PathBuf::from)
 }
 
 /// Checks, lowers and (with `assets`) builds the real2sim assets of a task. The plan's relative

@@ -197,22 +197,23 @@ pub fn write_video(path: &Path, frames: &[Frame]) -> Result<(), String> {
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let name = path
-        .file_name()
-        .map_or_else(|| "video".into(), |n| n.to_string_lossy().into_owned());
-    let temporary = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let written = match extension.as_str() {
-        "gif" => write_gif(&temporary, frames),
-        _ => write_mp4(&temporary, frames),
-    };
-    match written.and_then(|()| {
-        std::fs::rename(&temporary, path)
-            .map_err(|e| format!("cannot move the video to {}: {e}", path.display()))
-    }) {
-        Ok(()) => Ok(()),
-        Err(e) => {
-            let _ = std::fs::remove_file(&temporary);
-            Err(e)
+    match extension.as_str() {
+        "gif" => {
+            let bytes = gif_bytes(frames)?;
+            zerobot_plan::files::write_atomic(path, &bytes)
+                .map_err(|e| format!("cannot write {}: {e}", path.display()))
+        }
+        // ffmpeg writes the file itself: into the temporary path, renamed when it is whole.
+        _ => {
+            let temporary = zerobot_plan::files::temporary_path(path);
+            let written = write_mp4(&temporary, frames).and_then(|()| {
+                std::fs::rename(&temporary, path)
+                    .map_err(|e| format!("cannot move the video to {}: {e}", path.display()))
+            });
+            if written.is_err() {
+                let _ = std::fs::remove_file(&temporary);
+            }
+            written
         }
     }
 }
@@ -220,7 +221,7 @@ pub fn write_video(path: &Path, frames: &[Frame]) -> Result<(), String> {
 /// A GIF with one palette for the whole video (learned from a few frames) and each frame after
 /// the first stored as its change from the one before (unchanged pixels transparent): the camera
 /// is still, so most of a frame is the frame before, and LZW packs the transparent runs.
-fn write_gif(path: &Path, frames: &[Frame]) -> Result<(), String> {
+fn gif_bytes(frames: &[Frame]) -> Result<Vec<u8>, String> {
     const TRANSPARENT: u8 = 255;
     let (width, height) = (frames[0].picture.width, frames[0].picture.height);
     let (w, h) = (
@@ -238,12 +239,12 @@ fn write_gif(path: &Path, frames: &[Frame]) -> Result<(), String> {
     let quantizer = color_quant::NeuQuant::new(10, usize::from(TRANSPARENT), &sample);
     let mut palette = quantizer.color_map_rgb();
     palette.resize(256 * 3, 0);
-    let file = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut encoder = gif::Encoder::new(std::io::BufWriter::new(file), w, h, &palette)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut bytes = Vec::new();
+    let mut encoder =
+        gif::Encoder::new(&mut bytes, w, h, &palette).map_err(|e| format!("GIF: {e}"))?;
     encoder
         .set_repeat(gif::Repeat::Infinite)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
+        .map_err(|e| format!("GIF: {e}"))?;
     // GIF delays are whole centiseconds: carry the rounding so the video keeps real time.
     let mut owed = 0.0f64;
     let mut previous: Option<Vec<u8>> = None;
@@ -273,11 +274,11 @@ fn write_gif(path: &Path, frames: &[Frame]) -> Result<(), String> {
         gif_frame.dispose = gif::DisposalMethod::Keep;
         encoder
             .write_frame(&gif_frame)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+            .map_err(|e| format!("GIF: {e}"))?;
         previous = Some(indices);
     }
     drop(encoder);
-    Ok(())
+    Ok(bytes)
 }
 
 /// Whether ffmpeg can be run.

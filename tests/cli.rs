@@ -15,6 +15,10 @@ const TASKS: [&str; 7] = [
 
 fn zerobot(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_zerobot"))
+        .env(
+            "ZEROBOT_BUILD_DIR",
+            std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("build"),
+        )
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()

@@ -179,6 +179,10 @@ struct Act {
 impl Act {
     fn start(run: &Path) -> (Act, Value) {
         let mut child = Command::new(env!("CARGO_BIN_EXE_zerobot"))
+            .env(
+                "ZEROBOT_BUILD_DIR",
+                std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("build"),
+            )
             .args(["act", run.to_str().unwrap()])
             .current_dir(common::ROOT)
             .stdin(Stdio::piped())

@@ -6,6 +6,10 @@ use std::process::{Command, Output};
 
 fn zerobot(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_zerobot"))
+        .env(
+            "ZEROBOT_BUILD_DIR",
+            std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("build"),
+        )
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
@@ -181,6 +185,10 @@ fn a_mask_over_no_object_is_a_located_error() {
 /// first, and the config file is pointed at `config`).
 fn real2sim_with(task: &Path, out: &Path, config: &Path, env: &[(&str, &str)]) -> Output {
     let mut command = Command::new(env!("CARGO_BIN_EXE_zerobot"));
+    command.env(
+        "ZEROBOT_BUILD_DIR",
+        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("build"),
+    );
     command
         .args([
             "real2sim",

@@ -1,6 +1,7 @@
 //! The runtime's commands end to end: `bench sim --json`, `render`, `sim`. Each compiles
-//! slide_bowl with its assets into build/slide_bowl (cached after the first build); the tests
-//! take turns so that a cold cache is built once, not three times at once.
+//! slide_bowl with its assets into `<ZEROBOT_BUILD_DIR>/slide_bowl` (under cargo's target
+//! directory, cached after the first build); the tests take turns so that a cold cache is built
+//! once, not three times at once.
 
 mod common;
 
@@ -16,6 +17,7 @@ fn zerobot(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_zerobot"))
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("ZEROBOT_BUILD_DIR", common::build_root())
         .output()
         .expect("zerobot runs")
 }
@@ -377,7 +379,7 @@ fn the_articulated_microwave_simulates_from_its_fitted_parts_and_not_without_the
 
 #[test]
 fn the_seven_paper_tasks_build_from_their_plans_and_step() {
-    // All seven compile with their real2sim assets (cached in build/<task>); the articulated
+    // All seven compile with their real2sim assets (cached in the build root); the articulated
     // microwave's links are its fitted mesh cut by the task's segmentation.
     for (task, assets) in [
         ("multistage_book", true),

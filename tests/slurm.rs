@@ -8,6 +8,10 @@ use std::time::{Duration, Instant};
 
 fn zerobot(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_zerobot"))
+        .env(
+            "ZEROBOT_BUILD_DIR",
+            std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("build"),
+        )
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()

@@ -8,6 +8,10 @@ use std::time::{Duration, Instant};
 
 fn zerobot() -> Command {
     let mut command = Command::new(env!("CARGO_BIN_EXE_zerobot"));
+    command.env(
+        "ZEROBOT_BUILD_DIR",
+        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("build"),
+    );
     command.current_dir(env!("CARGO_MANIFEST_DIR"));
     command
 }

@@ -216,11 +216,6 @@ pub fn plan_json(plan: &Plan) -> String {
 pub fn write_plan(plan: &Plan, dir: &Path) -> std::io::Result<PathBuf> {
     std::fs::create_dir_all(dir)?;
     let target = dir.join("plan.json");
-    let temporary = dir.join(format!(".plan.json.{}.tmp", std::process::id()));
-    std::fs::write(&temporary, plan_json(plan))?;
-    if let Err(error) = std::fs::rename(&temporary, &target) {
-        let _ = std::fs::remove_file(&temporary);
-        return Err(error);
-    }
+    zerobot_plan::files::write_atomic(&target, plan_json(plan).as_bytes())?;
     Ok(target)
 }

@@ -55,17 +55,7 @@ pub fn write_hulls(path: &Path, hulls: &[ConvexHull]) -> io::Result<()> {
             text.push_str(&format!("f {a} {b} {c}\n"));
         }
     }
-    let name = path
-        .file_name()
-        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "hull path has no file name"))?;
-    let mut temp_name = std::ffi::OsString::from(".");
-    temp_name.push(name);
-    temp_name.push(".tmp");
-    let temp = path.with_file_name(temp_name);
-    fs::write(&temp, text)?;
-    fs::rename(&temp, path).inspect_err(|_| {
-        let _ = fs::remove_file(&temp);
-    })
+    crate::files::write_atomic(path, text.as_bytes())
 }
 
 /// Reads hulls written by [`write_hulls`], checking the header, the counts, the numbers and the

@@ -10,6 +10,7 @@
 //! - [`inputs`]: meshes (OBJ, STL, PLY, glTF/GLB) and URDFs, read behind a size limit and a panic
 //!   guard;
 //! - [`hulls`]: the convex hull file the compiler writes and the runtime collides with;
+//! - [`files`]: the atomic file write every writer uses;
 //! - [`rng`]: the seeded generator both sides draw from (so that results never change with a
 //!   crate upgrade);
 //! - [`observation_layout`]: the state vector's parts, named and sized once.
@@ -18,6 +19,7 @@
 #![allow(clippy::result_large_err)]
 
 pub mod defaults;
+pub mod files;
 pub mod hulls;
 pub mod inputs;
 pub mod rng;

@@ -138,7 +138,7 @@ fn render_rollout(args: &RenderArgs) -> ExitCode {
     }
 }
 
-/// Writes next to `path` and renames, so a reader never sees half a picture.
+/// Encodes the PNG in memory and writes it atomically: a reader never sees half a picture.
 fn write_png_atomically(
     path: &Path,
     picture: &zerobot_runtime::render::RgbPicture,
@@ -148,22 +148,16 @@ fn write_png_atomically(
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let name = path.file_name().map_or_else(
-        || "picture.png".into(),
-        |n| n.to_string_lossy().into_owned(),
-    );
-    let temporary = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    image::save_buffer_with_format(
-        &temporary,
+    let mut png = std::io::Cursor::new(Vec::new());
+    image::write_buffer_with_format(
+        &mut png,
         &picture.pixels,
         picture.width,
         picture.height,
         image::ExtendedColorType::Rgb8,
         image::ImageFormat::Png,
     )
-    .map_err(|e| format!("cannot write {}: {e}", temporary.display()))?;
-    std::fs::rename(&temporary, path).map_err(|e| {
-        let _ = std::fs::remove_file(&temporary);
-        format!("cannot move the picture to {}: {e}", path.display())
-    })
+    .map_err(|e| format!("cannot encode the picture: {e}"))?;
+    zerobot_plan::files::write_atomic(path, png.get_ref())
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }

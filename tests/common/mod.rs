@@ -35,11 +35,20 @@ impl Drop for TaskCopy {
 /// `zerobot ARGS` in the repository root, with extra environment variables.
 pub fn zerobot(args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut command = Command::new(env!("CARGO_BIN_EXE_zerobot"));
-    command.args(args).current_dir(ROOT);
+    command
+        .args(args)
+        .current_dir(ROOT)
+        .env("ZEROBOT_BUILD_DIR", build_root());
     for (key, value) in env {
         command.env(key, value);
     }
     command.output().expect("zerobot runs")
+}
+
+/// Where the tests' default builds go (`ZEROBOT_BUILD_DIR`): under cargo's target directory,
+/// never the checkout's own `build/`.
+pub fn build_root() -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).join("build")
 }
 
 pub fn stderr(output: &Output) -> String {

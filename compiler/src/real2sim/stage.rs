@@ -1003,13 +1003,7 @@ fn obj_text(mesh: &TriMesh, source: &str, frame: &str) -> String {
     text
 }
 
-fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let temporary = path.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(&temporary, bytes)?;
-    std::fs::rename(&temporary, path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&temporary);
-    })
-}
+use zerobot_plan::files::write_atomic;
 
 fn relative(from_dir: &Path, path: &Path) -> String {
     match (

@@ -765,15 +765,9 @@ pub(crate) fn open_metrics(path: &Path, iteration: u64) -> Result<fs::File, Trai
         .map_err(io("open", path))
 }
 
-/// Writes `bytes` to `path` by a temporary file in the same directory and a rename.
+/// Writes `bytes` to `path` atomically (the plan crate's [`zerobot_plan::files::write_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
-    let tmp = path.with_extension("tmp");
-    {
-        let mut file = fs::File::create(&tmp).map_err(io("create", &tmp))?;
-        file.write_all(bytes).map_err(io("write", &tmp))?;
-        file.sync_all().map_err(io("write", &tmp))?;
-    }
-    fs::rename(&tmp, path).map_err(io("rename", &tmp))
+    zerobot_plan::files::write_atomic(path, bytes).map_err(io("write", path))
 }
 
 pub fn checkpoint_dir(run_dir: &Path) -> PathBuf {
