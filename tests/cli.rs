@@ -113,7 +113,7 @@ fn the_multistage_book_plan_pushes_then_grasps_and_lifts() {
         .map(|s| {
             (
                 s.name.as_str(),
-                s.contacts.iter().map(String::as_str).collect(),
+                s.contacts.iter().map(|c| c.name()).collect(),
             )
         })
         .collect();

@@ -390,8 +390,42 @@ pub enum ContactSelection {
 #[serde(deny_unknown_fields)]
 pub struct StageConfig {
     pub name: String,
-    pub contacts: Vec<String>,
+    /// The contact types the stage samples, each once, in the task file's order.
+    pub contacts: Vec<ContactKind>,
     pub policy_steps: u32,
+}
+
+/// A contact type a stage may allow (written `push` / `grasp` in the plan, as in the task file).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactKind {
+    /// The closed gripper approaching along the inward surface normal.
+    Push,
+    /// The open gripper whose closing axis spans the object at the contact point.
+    Grasp,
+}
+
+impl ContactKind {
+    pub fn from_name(name: &str) -> Option<ContactKind> {
+        match name {
+            "push" => Some(ContactKind::Push),
+            "grasp" => Some(ContactKind::Grasp),
+            _ => None,
+        }
+    }
+
+    /// The name the plan and the task format write: `push` or `grasp`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ContactKind::Push => "push",
+            ContactKind::Grasp => "grasp",
+        }
+    }
+
+    /// Whether the gripper arrives open (grasp) or closed (push).
+    pub fn open(self) -> bool {
+        self == ContactKind::Grasp
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -408,11 +442,18 @@ pub struct SamplerConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RewardConfig {
-    /// Always `goal_flow`: −mean‖T_goal·T_obj⁻¹·p − p‖ over surface points p.
-    pub kind: String,
+    pub kind: RewardKind,
     pub flow_points: u32,
     /// Weight of the gripper–object contact reward (NoContAct-Rew, TrajOpt-Rew); 0 otherwise.
     pub contact_reward_scale: f64,
+}
+
+/// The reward's kind: the one the paper uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RewardKind {
+    /// −mean‖T_goal·T_obj⁻¹·p − p‖ over surface points p.
+    GoalFlow,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -34,35 +34,7 @@ pub const PUSH_STANDOFF: f32 = 0.003;
 /// palm hits the table.
 pub const MAX_PUSH_TILT: f32 = 1.05;
 
-/// A contact type a stage may allow.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum ContactKind {
-    Push,
-    Grasp,
-}
-
-impl ContactKind {
-    pub fn from_name(name: &str) -> Option<ContactKind> {
-        match name {
-            "push" => Some(ContactKind::Push),
-            "grasp" => Some(ContactKind::Grasp),
-            _ => None,
-        }
-    }
-
-    /// The task format's name: `push` or `grasp`.
-    pub fn name(self) -> &'static str {
-        match self {
-            ContactKind::Push => "push",
-            ContactKind::Grasp => "grasp",
-        }
-    }
-
-    /// Whether the gripper arrives open (grasp) or closed (push).
-    pub fn open(self) -> bool {
-        self == ContactKind::Grasp
-    }
-}
+pub use zerobot_plan::ContactKind;
 
 /// One candidate contact.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -422,10 +394,10 @@ fn in_workspace(context: &EnvContext, p: Vector) -> bool {
     (0..3).all(|i| f64::from(p[i]) >= w.min[i] && f64::from(p[i]) <= w.max[i])
 }
 
-/// The contact types of a stage, in order, unknown names skipped (the compiler refuses them).
-pub fn stage_kinds(contacts: &[String]) -> Vec<ContactKind> {
+/// The contact types of a stage, in order, each once.
+pub fn stage_kinds(contacts: &[ContactKind]) -> Vec<ContactKind> {
     let mut kinds = Vec::new();
-    for kind in contacts.iter().filter_map(|c| ContactKind::from_name(c)) {
+    for &kind in contacts {
         if !kinds.contains(&kind) {
             kinds.push(kind);
         }

@@ -27,7 +27,10 @@ fn small_config(stage: &[&str]) -> EnvConfig {
     config.train.checkpoint_every = 1;
     config.train.action_space.stages = vec![StageConfig {
         name: "contact".into(),
-        contacts: stage.iter().map(|s| s.to_string()).collect(),
+        contacts: stage
+            .iter()
+            .filter_map(|s| zerobot_plan::ContactKind::from_name(s))
+            .collect(),
         policy_steps: 4,
     }];
     config.train.action_space.sampler.candidates = 16;

@@ -23,7 +23,7 @@ fn bowl() -> EnvConfig {
     config.train.episode_steps = 6;
     config.train.action_space.stages = vec![StageConfig {
         name: "push".into(),
-        contacts: vec!["push".into()],
+        contacts: vec![zerobot_plan::ContactKind::Push],
         policy_steps: 6,
     }];
     config

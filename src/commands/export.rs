@@ -332,7 +332,7 @@ pub fn export_run(run_dir: &Path, output: &Path) -> Result<Vec<String>, String> 
                 .stages
                 .iter()
                 .map(|s| StageEntry {
-                    contacts: s.contacts.clone(),
+                    contacts: s.contacts.iter().map(|c| c.name().to_owned()).collect(),
                     policy_steps: s.policy_steps.max(1),
                 })
                 .collect(),

@@ -1,12 +1,12 @@
 //! `goal:` and `stages:`.
 
-use zerobot_spec::goal::{GoalSpec, StageSpec};
+use zerobot_spec::goal::{ContactType, GoalSpec, StageSpec};
 use zerobot_spec::{Diagnostic, Sp};
 
 use super::pose::pose;
 use super::{Lowerer, check_name, check_unique_names};
 use crate::defaults;
-use crate::plan::{JointType, Pose, StageConfig, SuccessConfig};
+use crate::plan::{ContactKind, JointType, Pose, StageConfig, SuccessConfig};
 
 pub(crate) fn lower_goal(lowerer: &mut Lowerer, goal: &GoalSpec) -> Option<Pose> {
     pose(lowerer, "`goal.relative_pose`", &goal.relative_pose)
@@ -118,10 +118,14 @@ pub(crate) fn lower_stages(lowerer: &mut Lowerer, stages: &Sp<Vec<StageSpec>>) -
                     .help("list the contact types this stage may sample: `push`, `grasp` or both"),
                 );
             }
-            let mut contacts: Vec<String> = Vec::new();
+            let mut contacts: Vec<ContactKind> = Vec::new();
             for contact in &stage.contacts.value {
-                let name = contact.value.as_str().to_owned();
-                if contacts.contains(&name) {
+                let name = contact.value.as_str();
+                let kind = match contact.value {
+                    ContactType::Push => ContactKind::Push,
+                    ContactType::Grasp => ContactKind::Grasp,
+                };
+                if contacts.contains(&kind) {
                     lowerer.report(
                         Diagnostic::new(
                             "compiler::duplicate_contact",
@@ -132,7 +136,7 @@ pub(crate) fn lower_stages(lowerer: &mut Lowerer, stages: &Sp<Vec<StageSpec>>) -
                         .help("list each contact type once"),
                     );
                 } else {
-                    contacts.push(name);
+                    contacts.push(kind);
                 }
             }
             StageConfig {

@@ -121,7 +121,7 @@ pub fn lower_task(input: &LowerInput) -> Result<Plan, Vec<Diagnostic>> {
             sampler: training.sampler.clone(),
         },
         reward: RewardConfig {
-            kind: "goal_flow".to_owned(),
+            kind: RewardKind::GoalFlow,
             flow_points: training.flow_points,
             contact_reward_scale: 0.0,
         },

@@ -47,7 +47,7 @@ pub fn train_config(goal: Pose, success: SuccessConfig, articulated: bool) -> Tr
             },
         },
         reward: RewardConfig {
-            kind: "goal_flow".into(),
+            kind: zerobot_plan::RewardKind::GoalFlow,
             flow_points: 400,
             contact_reward_scale: 0.0,
         },
