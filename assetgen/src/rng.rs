@@ -1,26 +1,18 @@
-//! A small seeded generator (SplitMix64): fixed output for a fixed seed, forever, with no
-//! dependency whose stream might change between releases.
+//! The seeded generator (SplitMix64, the plan crate's): fixed output for a fixed seed, forever,
+//! with no dependency whose stream might change between releases.
 
-pub struct SplitMix64 {
-    state: u64,
-}
+/// The plan crate's SplitMix64, with the draws the asset generator has always made from it (its
+/// normal draw is its own: the committed assets depend on it).
+pub struct SplitMix64(zerobot_compiler::plan::rng::SplitMix64);
 
 impl SplitMix64 {
     pub fn new(seed: u64) -> Self {
-        Self { state: seed }
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        Self(zerobot_compiler::plan::rng::SplitMix64::new(seed))
     }
 
     /// Uniform in [0, 1).
     pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        self.0.next_f64()
     }
 
     /// Standard normal (Box–Muller; draws exactly two uniforms).
