@@ -1,10 +1,11 @@
-//! The runtime's commands: `sim`, `bench sim`, `render`, `train`, `eval`, `sweep`, `export`
-//! and `act`. Those
+//! Every command: `validate`, `compile`, `real2sim` (`compile.rs`), `sim`, `bench sim`,
+//! `render`, `train`, `eval`, `sweep`, `report`, `export` and `act`. Those
 //! that start from a task file compile it with the real2sim assets first (cached in the output
 //! directory), exactly as `zerobot compile` does.
 
 pub mod act;
 pub mod bench;
+pub mod compile;
 pub mod export;
 pub mod render;
 pub mod rollout;
@@ -19,7 +20,8 @@ use std::time::Instant;
 use zerobot_compiler::{Plan, write_plan};
 use zerobot_runtime::EnvConfig;
 
-use crate::cli::{Format, PathFlags, compile_with_assets, output_dir_for, report_failure};
+use crate::cli::{Format, PathFlags};
+use crate::commands::compile::{compile_with_assets, output_dir_for, report_failure};
 
 /// A task compiled with its assets, its plan written, and one variant's env config.
 pub struct Prepared {
@@ -152,7 +154,7 @@ pub(crate) fn check_memory(
                             &file,
                             &source,
                             &[diagnostic],
-                            crate::cli::color_stderr()
+                            crate::commands::compile::color_stderr()
                         )
                     );
                 }

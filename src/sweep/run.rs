@@ -29,7 +29,8 @@ use zerobot_runtime::learn::eval::EvalResult;
 use zerobot_runtime::learn::train::{AnyTrainer, EpisodeEnd, Stopping, TrainOptions, write_atomic};
 use zerobot_runtime::transfer::TrackingNoise;
 
-use crate::cli::{PathFlags, compile_with_assets};
+use crate::cli::PathFlags;
+use crate::commands::compile::compile_with_assets;
 use crate::commands::train::{
     EvalSpec, EvalWorld, RunInfo, SuccessAt, evaluate_run, git_revision, read_run, run_env_config,
 };
