@@ -20,7 +20,6 @@
 //! (the paper's Fig. 6).
 
 use std::collections::VecDeque;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -31,10 +30,10 @@ use crate::env::Action;
 use crate::error::{BuildError, EnvError};
 use crate::learn::episodes::{EpisodeObserver, Learner, Unobserved};
 use crate::learn::eval::{EVAL_SEED_BASE, EvalHooks, EvalResult, eval_seeds, result_of};
+use crate::learn::run_loop::{Iterate, run_loop};
 use crate::learn::train::{
-    EVAL_EVERY, EVAL_WINDOW, IterationProgress, ProgressDetail, SUCCESS_WINDOW, TrainError,
-    TrainOptions, TrainOutcome, checkpoint_dir, io, open_metrics, push_outcomes, success_share,
-    write_atomic,
+    EVAL_EVERY, EVAL_WINDOW, IterationMetrics, ProgressDetail, SUCCESS_WINDOW, TrainError,
+    TrainOptions, TrainOutcome, checkpoint_dir, io, push_outcomes, success_share, write_atomic,
 };
 use crate::math::SplitMix64;
 use crate::world::EnvConfig;
@@ -249,8 +248,9 @@ impl CemTrainer {
         SplitMix64::for_stream(self.state.seed ^ 0xCE11_5EED, self.state.iteration).next_u64()
     }
 
-    /// One iteration: sample, run, refit. Returns its `metrics.csv` row.
-    pub fn iterate(&mut self) -> Result<String, TrainError> {
+    /// One iteration: sample, run, refit (and, every [`EVAL_EVERY`], the greedy evaluation of
+    /// the mean sequence). Returns its `metrics.csv` row.
+    pub fn iterate(&mut self) -> Result<IterationMetrics, TrainError> {
         let started = Instant::now();
         let n = self.learner.num_envs();
         let mut rng = SplitMix64::new(self.state.rng);
@@ -295,22 +295,26 @@ impl CemTrainer {
             None
         };
         let s = &self.state;
-        // The columns of `metrics.csv` (PPO's): the loss, candidate and K columns stay empty.
-        Ok(format!(
-            "{},{:.3},{},{},{:.4},{:.4},{},{:.5},,,,,,,0,0,0,{},{},,{:.3},{:.3}",
-            s.iteration,
-            s.wall_s,
-            s.env_steps,
-            s.episodes,
-            successes as f64 / n.max(1) as f64,
-            s.window_success_rate(),
-            eval.map_or(String::new(), |r| format!("{r:.4}")),
+        Ok(IterationMetrics {
+            iteration: s.iteration,
+            wall_s: s.wall_s,
+            env_steps: s.env_steps,
+            episodes: s.episodes,
+            success_rate: successes as f64 / n.max(1) as f64,
+            window_success_rate: s.window_success_rate(),
+            eval_success_rate: eval,
             mean_return,
-            outcomes.iter().filter(|o| o.nan_reset).count(),
-            outcomes.iter().filter(|o| o.workspace_reset).count(),
+            // No PPO update, no contact candidates, no K.
+            update: None,
+            candidates_sampled: 0,
+            candidates_valid: 0,
+            no_valid_contact: 0,
+            nan_resets: outcomes.iter().filter(|o| o.nan_reset).count(),
+            workspace_resets: outcomes.iter().filter(|o| o.workspace_reset).count(),
+            uniform_k: None,
             rollout_s,
             update_s,
-        ))
+        })
     }
 
     /// The mean sequence open loop, one episode per env from evaluation seeds; the outcomes join
@@ -343,57 +347,60 @@ impl CemTrainer {
     }
 
     /// Iterates until the evaluation window passes the threshold, the time limit, the plan's
-    /// `cem.iterations` or `max_iterations`; appends to `metrics.csv` and checkpoints every
-    /// `checkpoint_every` iterations and at the end.
+    /// `cem.iterations` or `max_iterations` (the one loop of [`crate::learn::run_loop`]).
     pub fn run(&mut self, options: &TrainOptions) -> Result<TrainOutcome, TrainError> {
-        let metrics_path = self.run_dir.join("metrics.csv");
-        let mut metrics = open_metrics(&metrics_path, self.state.iteration)?;
-        let threshold = self.config.train.success_threshold;
-        let every = u64::from(self.config.train.checkpoint_every.max(1));
-        let cap = options
+        run_loop(self, options)
+    }
+}
+
+impl Iterate for CemTrainer {
+    fn progress_so_far(&self) -> (u64, f64, u64) {
+        (
+            self.state.iteration,
+            self.state.wall_s,
+            self.state.env_steps,
+        )
+    }
+
+    fn iterate_once(&mut self, _options: &TrainOptions) -> Result<IterationMetrics, TrainError> {
+        self.iterate()
+    }
+
+    fn stopping_rate(&self, _options: &TrainOptions) -> Option<f64> {
+        self.state.greedy_success_rate()
+    }
+
+    fn iteration_cap(&self, options: &TrainOptions) -> u64 {
+        options
             .max_iterations
             .unwrap_or(u64::MAX)
-            .min(u64::from(self.cem.iterations));
-        let mut reached = self
-            .state
-            .greedy_success_rate()
-            .is_some_and(|r| r >= threshold);
-        while !reached && self.state.wall_s < options.time_limit_s && self.state.iteration < cap {
-            let row = self.iterate()?;
-            writeln!(metrics, "{row}").map_err(io("write", &metrics_path))?;
-            metrics.flush().map_err(io("write", &metrics_path))?;
-            let evaluated = self.state.iteration.is_multiple_of(EVAL_EVERY);
-            reached = evaluated
-                && self
-                    .state
-                    .greedy_success_rate()
-                    .is_some_and(|r| r >= threshold);
-            let s = &self.state;
-            options.progress.report(&IterationProgress {
-                iteration: s.iteration,
-                wall_s: s.wall_s,
-                time_limit_s: options.time_limit_s,
-                env_steps: s.env_steps,
-                success_rate: s.window_success_rate(),
-                stopping_rate: s.greedy_success_rate(),
-                threshold,
-                detail: ProgressDetail::Cem {
-                    mean_std: s.std.iter().map(|&x| f64::from(x)).sum::<f64>()
-                        / s.std.len().max(1) as f64,
-                },
-            });
-            if self.state.iteration.is_multiple_of(every) || reached {
-                self.checkpoint()?;
-            }
+            .min(u64::from(self.cem.iterations))
+    }
+
+    fn detail(&self, _metrics: &IterationMetrics) -> ProgressDetail {
+        let std = &self.state.std;
+        ProgressDetail::Cem {
+            mean_std: std.iter().map(|&x| f64::from(x)).sum::<f64>() / std.len().max(1) as f64,
         }
-        self.checkpoint()?;
-        Ok(TrainOutcome {
-            iterations: self.state.iteration,
-            env_steps: self.state.env_steps,
-            wall_s: self.state.wall_s,
-            success_rate: self.state.greedy_success_rate().unwrap_or(0.0),
-            reached_threshold: reached,
-        })
+    }
+
+    fn checkpoint(&self) -> Result<(), TrainError> {
+        CemTrainer::checkpoint(self)
+    }
+
+    fn run_dir(&self) -> &Path {
+        &self.run_dir
+    }
+
+    fn threshold_and_every(&self) -> (f64, u64) {
+        (
+            self.config.train.success_threshold,
+            u64::from(self.config.train.checkpoint_every.max(1)),
+        )
+    }
+
+    fn final_success_rate(&self) -> f64 {
+        self.state.greedy_success_rate().unwrap_or(0.0)
     }
 }
 

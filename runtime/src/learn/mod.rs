@@ -5,7 +5,8 @@
 //! - [`normalize`]: running observation normalisation and reward scaling.
 //! - [`select`]: contact selection from candidate values.
 //! - [`episodes`]: episodes with contact selection, teleport and residual actions.
-//! - [`train`]: the training loop, metrics, checkpoints and resume.
+//! - [`train`]: the PPO trainer, metrics rows, checkpoints and resume.
+//! - [`run_loop`]: the one training loop every trainer runs in.
 //! - [`eval`]: evaluation with the paper's protocol.
 //! - [`cem`]: the TrajOpt-Rew baseline, CEM over an open-loop action sequence.
 
@@ -15,5 +16,6 @@ pub mod eval;
 pub mod net;
 pub mod normalize;
 pub mod ppo;
+pub mod run_loop;
 pub mod select;
 pub mod train;

@@ -24,6 +24,7 @@ use crate::learn::episodes::{Acting, Learner, Rollout, Streams, run_episodes};
 use crate::learn::net::ActorCritic;
 use crate::learn::normalize::{RewardScaler, RunningMeanStd};
 use crate::learn::ppo::{Batch, Hyper, UpdateStats, gae, update};
+use crate::learn::run_loop::{Iterate, run_loop};
 use crate::math::SplitMix64;
 use crate::world::EnvConfig;
 use zerobot_plan::{Algorithm, PpoConfig};
@@ -270,44 +271,47 @@ pub struct IterationMetrics {
     /// evaluation: what the stopping rule reads.
     pub eval_success_rate: Option<f64>,
     pub mean_return: f64,
-    pub update: UpdateStats,
+    /// The PPO update's figures; `None` for a trainer without one (CEM): its columns stay empty.
+    pub update: Option<UpdateStats>,
     pub candidates_sampled: usize,
     pub candidates_valid: usize,
     pub no_valid_contact: usize,
     pub nan_resets: usize,
     pub workspace_resets: usize,
-    pub uniform_k: f64,
-    /// Wall time of the iteration's episodes and of its PPO update.
+    /// The contact selection's uniform share K; `None` without contact selection (CEM).
+    pub uniform_k: Option<f64>,
+    /// Wall time of the iteration's episodes and of its update (PPO's, or CEM's refit).
     pub rollout_s: f64,
     pub update_s: f64,
 }
 
 impl IterationMetrics {
-    fn csv(&self) -> String {
-        let u = &self.update;
+    /// The row of `metrics.csv`, as wide as [`METRICS_COLUMNS`] whatever the trainer.
+    pub fn csv(&self) -> String {
+        let or_blank = |value: Option<String>| value.unwrap_or_default();
+        let update = match &self.update {
+            Some(u) => format!(
+                "{:.6},{:.6},{:.5},{:.6},{:.4},{:.5}",
+                u.policy_loss, u.value_loss, u.entropy, u.approx_kl, u.clip_fraction, u.grad_norm
+            ),
+            None => ",,,,,".to_owned(),
+        };
         format!(
-            "{},{:.3},{},{},{:.4},{:.4},{},{:.5},{:.6},{:.6},{:.5},{:.6},{:.4},{:.5},{},{},{},{},{},{:.3},{:.3},{:.3}",
+            "{},{:.3},{},{},{:.4},{:.4},{},{:.5},{update},{},{},{},{},{},{},{:.3},{:.3}",
             self.iteration,
             self.wall_s,
             self.env_steps,
             self.episodes,
             self.success_rate,
             self.window_success_rate,
-            self.eval_success_rate
-                .map_or(String::new(), |r| format!("{r:.4}")),
+            or_blank(self.eval_success_rate.map(|r| format!("{r:.4}"))),
             self.mean_return,
-            u.policy_loss,
-            u.value_loss,
-            u.entropy,
-            u.approx_kl,
-            u.clip_fraction,
-            u.grad_norm,
             self.candidates_sampled,
             self.candidates_valid,
             self.no_valid_contact,
             self.nan_resets,
             self.workspace_resets,
-            self.uniform_k,
+            or_blank(self.uniform_k.map(|k| format!("{k:.3}"))),
             self.rollout_s,
             self.update_s
         )
@@ -530,13 +534,13 @@ impl Trainer {
             window_success_rate: self.state.last_success_rate,
             eval_success_rate: None,
             mean_return: rollout.mean_return(),
-            update: stats,
+            update: Some(stats),
             candidates_sampled: rollout.candidates_drawn,
             candidates_valid: rollout.candidates_valid,
             no_valid_contact: rollout.no_valid_contact,
             nan_resets: rollout.nan_resets,
             workspace_resets: rollout.workspace_resets,
-            uniform_k,
+            uniform_k: Some(uniform_k),
             rollout_s,
             update_s,
         })
@@ -634,61 +638,71 @@ impl Trainer {
     /// Trains until the success rate reaches the plan's threshold, the time limit, or
     /// `max_iterations`; appends to `metrics.csv` and checkpoints every `checkpoint_every`
     /// iterations and at the end.
+    /// Iterates until the stopping rule passes the threshold, the time limit or
+    /// `max_iterations` (the one loop of [`crate::learn::run_loop`]).
     pub fn run(&mut self, options: &TrainOptions) -> Result<TrainOutcome, TrainError> {
-        let metrics_path = self.run_dir.join("metrics.csv");
-        let mut metrics = open_metrics(&metrics_path, self.state.iteration)?;
-        let threshold = self.config.train.success_threshold;
-        let every = u64::from(self.config.train.checkpoint_every.max(1));
-        let stopping_rate = |state: &TrainState| match options.stopping {
-            Stopping::GreedyWindow => state.greedy_success_rate(),
-            Stopping::CheckpointEval { .. } => state.checkpoint_eval,
-        };
-        let mut reached = stopping_rate(&self.state).is_some_and(|r| r >= threshold);
-        while !reached && self.state.wall_s < options.time_limit_s {
-            if options
-                .max_iterations
-                .is_some_and(|m| self.state.iteration >= m)
-            {
-                break;
-            }
-            let mut m = self.iterate()?;
-            if self.state.iteration.is_multiple_of(EVAL_EVERY) {
-                m.eval_success_rate = Some(match options.stopping {
-                    Stopping::GreedyWindow => self.greedy_evaluation()?,
-                    Stopping::CheckpointEval { envs, episodes } => {
-                        self.checkpoint_evaluation(envs, episodes)?
-                    }
-                });
-                m.wall_s = self.state.wall_s;
-            }
-            writeln!(metrics, "{}", m.csv()).map_err(io("write", &metrics_path))?;
-            metrics.flush().map_err(io("write", &metrics_path))?;
-            reached = m.eval_success_rate.is_some_and(|r| r >= threshold);
-            options.progress.report(&IterationProgress {
-                iteration: m.iteration,
-                wall_s: m.wall_s,
-                time_limit_s: options.time_limit_s,
-                env_steps: m.env_steps,
-                success_rate: m.window_success_rate,
-                stopping_rate: stopping_rate(&self.state),
-                threshold,
-                detail: ProgressDetail::Ppo {
-                    mean_return: m.mean_return,
-                    valid_contacts: m.candidates_valid as f64 / m.candidates_sampled.max(1) as f64,
-                },
+        run_loop(self, options)
+    }
+}
+
+impl Iterate for Trainer {
+    fn progress_so_far(&self) -> (u64, f64, u64) {
+        (
+            self.state.iteration,
+            self.state.wall_s,
+            self.state.env_steps,
+        )
+    }
+
+    fn iterate_once(&mut self, options: &TrainOptions) -> Result<IterationMetrics, TrainError> {
+        let mut m = self.iterate()?;
+        if self.state.iteration.is_multiple_of(EVAL_EVERY) {
+            m.eval_success_rate = Some(match options.stopping {
+                Stopping::GreedyWindow => self.greedy_evaluation()?,
+                Stopping::CheckpointEval { envs, episodes } => {
+                    self.checkpoint_evaluation(envs, episodes)?
+                }
             });
-            if self.state.iteration.is_multiple_of(every) || reached {
-                self.checkpoint()?;
-            }
+            m.wall_s = self.state.wall_s;
         }
-        self.checkpoint()?;
-        Ok(TrainOutcome {
-            iterations: self.state.iteration,
-            env_steps: self.state.env_steps,
-            wall_s: self.state.wall_s,
-            success_rate: self.state.greedy_success_rate().unwrap_or(0.0),
-            reached_threshold: reached,
-        })
+        Ok(m)
+    }
+
+    fn stopping_rate(&self, options: &TrainOptions) -> Option<f64> {
+        match options.stopping {
+            Stopping::GreedyWindow => self.state.greedy_success_rate(),
+            Stopping::CheckpointEval { .. } => self.state.checkpoint_eval,
+        }
+    }
+
+    fn iteration_cap(&self, options: &TrainOptions) -> u64 {
+        options.max_iterations.unwrap_or(u64::MAX)
+    }
+
+    fn detail(&self, m: &IterationMetrics) -> ProgressDetail {
+        ProgressDetail::Ppo {
+            mean_return: m.mean_return,
+            valid_contacts: m.candidates_valid as f64 / m.candidates_sampled.max(1) as f64,
+        }
+    }
+
+    fn checkpoint(&self) -> Result<(), TrainError> {
+        Trainer::checkpoint(self)
+    }
+
+    fn run_dir(&self) -> &Path {
+        &self.run_dir
+    }
+
+    fn threshold_and_every(&self) -> (f64, u64) {
+        (
+            self.config.train.success_threshold,
+            u64::from(self.config.train.checkpoint_every.max(1)),
+        )
+    }
+
+    fn final_success_rate(&self) -> f64 {
+        self.state.greedy_success_rate().unwrap_or(0.0)
     }
 }
 
