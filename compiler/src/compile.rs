@@ -8,6 +8,7 @@ use crate::files::{PathPolicy, relative_path};
 use crate::lower::lower_task;
 use crate::lower::variants::LowerInput;
 use crate::plan::Plan;
+use crate::real2sim::generator::{FoundSetting, GeneratorError, find_setting};
 use crate::real2sim::stage::{MeshVariantReport, SourceProgress, StageInput, run_stage};
 
 #[derive(Debug, Clone, Default)]
@@ -32,19 +33,23 @@ pub struct Compiled {
     pub warnings: Vec<Diagnostic>,
 }
 
-/// Runs the real2sim stage into `out_dir` (the plan's directory) and fills the plan's assets.
+/// Runs the real2sim stage into `out_dir` (the plan's directory) and fills the plan's assets;
+/// the image-to-3D generator, when the task asks for one, as the environment and the config
+/// file set it ([`find_setting`]).
 pub fn build_assets(
     compiled: &mut Compiled,
     out_dir: &Path,
 ) -> Result<Vec<MeshVariantReport>, CompileError> {
-    build_assets_with(compiled, out_dir, None)
+    build_assets_with(compiled, out_dir, None, &find_setting())
 }
 
-/// [`build_assets`], `progress` told of every mesh source as its fit finishes.
+/// [`build_assets`] with the generator setting given, and `progress` told of every mesh source
+/// as its fit finishes.
 pub fn build_assets_with(
     compiled: &mut Compiled,
     out_dir: &Path,
     progress: Option<&(dyn Fn(&SourceProgress) + Sync)>,
+    generator: &Result<FoundSetting, GeneratorError>,
 ) -> Result<Vec<MeshVariantReport>, CompileError> {
     std::fs::create_dir_all(out_dir).map_err(|e| CompileError::Unreadable {
         path: out_dir.to_owned(),
@@ -55,6 +60,7 @@ pub fn build_assets_with(
         task_dir: &compiled.task_dir,
         out_dir,
         progress,
+        generator,
     };
     let source = compiled.source.clone();
     let widen = move |diagnostics: &mut Vec<Diagnostic>| {

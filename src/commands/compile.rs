@@ -279,7 +279,10 @@ pub(crate) fn compile_with_assets(
                 );
             }
         };
-        build_assets_with(&mut compiled, output_dir, Some(&report))?
+        // The generator setting is read here, at the edge, from the environment and the config
+        // file; the compiler is handed it.
+        let generator = zerobot_compiler::real2sim::generator::find_setting();
+        build_assets_with(&mut compiled, output_dir, Some(&report), &generator)?
     } else {
         Vec::new()
     };

@@ -12,7 +12,7 @@ use super::clean::{MeshReport, clean_mesh};
 use super::cloud::{ObservedDepth, PointCloud, back_project};
 use super::decimate::{DECIMATE_ABOVE, DECIMATE_TARGET, decimate};
 use super::decompose::{convex_decomposition, read_hulls, write_hulls};
-use super::generator::{ENV_VAR as GENERATOR_ENV_VAR, GeneratorError, find_setting, generate};
+use super::generator::{ENV_VAR as GENERATOR_ENV_VAR, FoundSetting, GeneratorError, generate};
 use super::icp::{AlignOptions, align_in_view};
 use super::library::{load_library, rank_by_similarity, same_object};
 use super::metrics::{bbox_diagonal, chamfer, fit_quality, points_bbox, points_diagonal};
@@ -48,6 +48,9 @@ pub struct StageInput<'a> {
     pub out_dir: &'a Path,
     /// Told of every mesh source as its fit finishes (from the fitting threads).
     pub progress: Option<&'a (dyn Fn(&SourceProgress) + Sync)>,
+    /// The image-to-3D generator setting, found by the caller (the environment, the config
+    /// file): used only by a task that asks for `generate: true`.
+    pub generator: &'a Result<FoundSetting, GeneratorError>,
 }
 
 /// One mesh source's fit has finished.
@@ -620,7 +623,7 @@ fn fit_source(
     // The generator's mesh, made (or taken from its cache) before anything else.
     let produced = match mesh {
         ObjectMesh::ImageTo3d => {
-            let found = find_setting().map_err(|e| match e {
+            let found = input.generator.as_ref().map_err(|e| match e {
                 GeneratorError::NotSet { .. } => Diagnostic::new(
                     "compiler::generator_not_set",
                     span,
@@ -637,7 +640,7 @@ fn fit_source(
                 ),
             })?;
             let made = generate(
-                &found,
+                found,
                 &input.task_dir.join(&view.rgb),
                 &input.task_dir.join(&view.mask),
                 input.out_dir,
