@@ -9,6 +9,7 @@ use crate::learn::train::{
     IterationMetrics, IterationProgress, ProgressDetail, TrainError, TrainOptions, TrainOutcome,
     io, open_metrics,
 };
+use crate::world::EnvConfig;
 
 /// What the loop needs of a trainer.
 pub(crate) trait Iterate {
@@ -25,8 +26,8 @@ pub(crate) trait Iterate {
     fn detail(&self, metrics: &IterationMetrics) -> ProgressDetail;
     fn checkpoint(&self) -> Result<(), TrainError>;
     fn run_dir(&self) -> &std::path::Path;
-    /// The task's success threshold and how often to checkpoint.
-    fn threshold_and_every(&self) -> (f64, u64);
+    /// The variant it trains (its success threshold, how often to checkpoint).
+    fn config(&self) -> &EnvConfig;
     /// The success rate a finished run reports.
     fn final_success_rate(&self) -> f64;
 }
@@ -39,7 +40,11 @@ pub(crate) fn run_loop(
     let metrics_path = trainer.run_dir().join("metrics.csv");
     let (iteration, _, _) = trainer.progress_so_far();
     let mut metrics = open_metrics(&metrics_path, iteration)?;
-    let (threshold, every) = trainer.threshold_and_every();
+    let train = &trainer.config().train;
+    let (threshold, every) = (
+        train.success_threshold,
+        u64::from(train.checkpoint_every.max(1)),
+    );
     let cap = trainer.iteration_cap(options);
     let mut reached = trainer
         .stopping_rate(options)

@@ -694,11 +694,8 @@ impl Iterate for Trainer {
         &self.run_dir
     }
 
-    fn threshold_and_every(&self) -> (f64, u64) {
-        (
-            self.config.train.success_threshold,
-            u64::from(self.config.train.checkpoint_every.max(1)),
-        )
+    fn config(&self) -> &EnvConfig {
+        &self.config
     }
 
     fn final_success_rate(&self) -> f64 {
