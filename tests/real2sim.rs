@@ -133,8 +133,10 @@ fn real2sim_fits_the_generated_mesh_to_the_view_and_caches_it() {
             .assets
             .as_ref()
             .expect("every variant has assets");
-        assert!(out.join(&assets.mesh).is_file(), "{}", assets.mesh);
-        assert!(out.join(&assets.hulls).is_file(), "{}", assets.hulls);
+        for path in [&assets.mesh, &assets.hulls] {
+            assert!(Path::new(path).is_relative(), "{path} is not relative");
+            assert!(out.join(path).is_file(), "{path}");
+        }
         let hulls =
             zerobot_compiler::real2sim::decompose::read_hulls(&out.join(&assets.hulls)).unwrap();
         assert!(!hulls.is_empty() && hulls.len() <= 16);

@@ -13,7 +13,7 @@
 //! whether the robot reached it), then a [`Command::Move`] (answered by the observation after
 //! the move) → [`Command::Done`] after the horizon.
 
-use crate::contact::{Candidate, ContactKind};
+use crate::contact::ContactKind;
 use crate::env::{EnvContext, Observed};
 use crate::error::{BuildError, EnvError};
 use crate::learn::episodes::{
@@ -239,11 +239,11 @@ impl Controller {
             &keys,
         )?;
         self.decisions += 1;
-        let Some(candidate) = chosen.into_iter().next().flatten() else {
+        // The candidate and the V(s′) the choice scored it with.
+        let Some((candidate, value)) = chosen.into_iter().next().flatten() else {
             self.contact = None;
             return self.act();
         };
-        let value = self.candidate_value(&candidate)?;
         self.phase = Phase::ContactSent(candidate.kind);
         let palm_from_tcp = self.learner.vec_env.context().scene.gripper.palm_from_tcp;
         Ok(Command::Contact {
@@ -255,18 +255,6 @@ impl Controller {
             point: candidate.point.to_array(),
             normal: candidate.normal.to_array(),
         })
-    }
-
-    /// V(s′) of `candidate` from the current state (what the choice scored it with).
-    fn candidate_value(&self, candidate: &Candidate) -> Result<f32, DeployError> {
-        let context = self.learner.vec_env.context();
-        let env = self.learner.vec_env.env(0)?;
-        let imagined =
-            self.learner
-                .sampler
-                .imagined_state(&env.state_values(context), context, candidate);
-        let (_, _, values) = policy_outputs(&self.learner, &self.acting(), &[imagined]);
-        Ok(values.first().copied().unwrap_or(f32::NAN))
     }
 
     /// The policy's mean action in the current state, as the env action the evaluation steps.

@@ -245,17 +245,10 @@ fn serve(args: &ActArgs) -> Result<(), String> {
             info.variant
         ));
     }
-    // The networks' sizes come from the learner the controller builds.
-    let probe = zerobot_runtime::learn::episodes::Learner::new(&config, 1, Some(1))
+    let (observation_size, action_size) =
+        zerobot_runtime::learn::episodes::network_sizes(&config).map_err(|e| e.to_string())?;
+    let (model, state) = load_policy(&args.run_dir, &config, observation_size, action_size)
         .map_err(|e| e.to_string())?;
-    let (model, state) = load_policy(
-        &args.run_dir,
-        &config,
-        probe.observation_size,
-        probe.action_size,
-    )
-    .map_err(|e| e.to_string())?;
-    drop(probe);
     let model = burn::module::Module::valid(&model);
     let mut controller =
         Controller::new(&config, model, state.observations).map_err(|e| e.to_string())?;

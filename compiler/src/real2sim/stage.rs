@@ -1,6 +1,20 @@
 //! The real2sim stage of `zerobot compile`: for every distinct object mesh of the plan's
 //! variants, a metric mesh in the object frame, its convex decomposition and the object's initial
 //! pose, cached in the build directory by the content hash of everything they come from.
+//!
+//! [`run_stage`] reads the view's cloud once, fits the sources in parallel, then compares each
+//! with the reference and cuts articulated objects into links. One source's fit
+//! (`fit_source`) runs in named stages, each a function here:
+//!
+//! 1. `produce`: the image-to-3D generator's mesh (`generate: true` only);
+//! 2. `cache_key`, then `read_cache`: a finished fit with the same key is reused;
+//! 3. `register`: the source on the view's cloud: `register_file` (ICP of a given or
+//!    generated mesh), `reconstruct_from_view` (zb_noprior's Poisson surface) or
+//!    `retrieve_from_library` (ACDC-NN's retrieval, then ICP);
+//! 4. `to_object_frame`: the metric mesh and the object's initial pose;
+//! 5. `quality_gate`: how much of the cloud it explains;
+//! 6. the convex decomposition (`decompose.rs`);
+//! 7. `write_fit`: the files, `fit.json` last.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -11,7 +25,7 @@ use zerobot_spec::{Diagnostic, Span, TaskFile};
 use super::clean::{MeshReport, clean_mesh};
 use super::cloud::{ObservedDepth, PointCloud, back_project};
 use super::decimate::{DECIMATE_ABOVE, DECIMATE_TARGET, decimate};
-use super::decompose::{convex_decomposition, read_hulls, write_hulls};
+use super::decompose::{ConvexHull, convex_decomposition, read_hulls, write_hulls};
 use super::generator::{ENV_VAR as GENERATOR_ENV_VAR, FoundSetting, GeneratorError, generate};
 use super::icp::{AlignOptions, align_in_view};
 use super::library::{load_library, rank_by_similarity, same_object};
@@ -603,6 +617,41 @@ fn generated_span(task: &TaskFile) -> Span {
         .unwrap_or(task.object.name.span)
 }
 
+/// How one source's problems are told: each located where the task names that mesh.
+struct SourceErrors {
+    span: Span,
+}
+
+impl SourceErrors {
+    fn fail(&self, code: &'static str, message: String, help: &str) -> Diagnostic {
+        Diagnostic::new(code, self.span, message)
+            .label("this mesh")
+            .help(help.to_owned())
+    }
+}
+
+/// A source mesh registered to the view: the mesh as its source gives it (cleaned), and the
+/// similarity that places it on the view's cloud.
+struct Registered {
+    /// The source's name in the report (`generated`, `nearest_in_library:<name>`, …).
+    source: String,
+    mesh: TriMesh,
+    input_report: Option<MeshReportJson>,
+    runner_up_gap: Option<f64>,
+    world_from_mesh: Similarity,
+}
+
+/// The registered mesh made metric and put in its object frame.
+struct Placed {
+    /// Metres, centred on its bounding box, axes of the fit.
+    metric: TriMesh,
+    world_from_object: Pose,
+    mesh_in_world: TriMesh,
+}
+
+/// Fits one mesh source to the view, in named stages: the generator (for `generate: true`), the
+/// cache key and lookup, registration (ICP, Poisson or retrieval), the object frame, the quality
+/// gate, the convex decomposition, and the files.
 #[allow(clippy::too_many_arguments)]
 fn fit_source(
     mesh: &ObjectMesh,
@@ -613,49 +662,114 @@ fn fit_source(
     view_key: &str,
     max_hulls: u32,
 ) -> Result<Fitted, Diagnostic> {
-    let (cloud, observed) = (&seen.cloud, seen.depth.as_ref());
-    let span = span_of_mesh(input.task, mesh);
-    let fail = |code: &'static str, message: String, help: &str| {
-        Diagnostic::new(code, span, message)
-            .label("this mesh")
-            .help(help.to_owned())
+    let errors = SourceErrors {
+        span: span_of_mesh(input.task, mesh),
     };
-    // The generator's mesh, made (or taken from its cache) before anything else.
-    let produced = match mesh {
-        ObjectMesh::ImageTo3d => {
-            let found = input.generator.as_ref().map_err(|e| match e {
-                GeneratorError::NotSet { .. } => Diagnostic::new(
-                    "compiler::generator_not_set",
-                    span,
-                    format!("the task asks for a generated mesh (`generate: true`), but {e}"),
-                )
-                .label("generate the mesh")
-                .help(format!(
-                    "set {GENERATOR_ENV_VAR}=PROGRAM (run as `PROGRAM RGB MASK OUTPUT.obj`) or add `image_to_3d` to the config file (docs/real2sim.md); or give `generated: PATH`"
-                )),
-                other => fail(
-                    "compiler::generator_failed",
-                    other.to_string(),
-                    "fix the generator setting (docs/real2sim.md)",
-                ),
-            })?;
-            let made = generate(
-                found,
-                &input.task_dir.join(&view.rgb),
-                &input.task_dir.join(&view.mask),
-                input.out_dir,
-            )
-            .map_err(|e| {
-                fail(
-                    "compiler::generator_failed",
-                    e.to_string(),
-                    "run the generator by hand on the view's RGB and mask to see what goes wrong",
-                )
-            })?;
-            Some(made.mesh)
-        }
-        _ => None,
+    let produced = produce(mesh, view, input, &errors)?;
+    let key = cache_key(mesh, produced.as_deref(), plan, input, view_key, max_hulls);
+    let dir = input.out_dir.join("real2sim").join(&key[..16]);
+    if let Some(hit) = read_cache(&dir, &key) {
+        return Ok(hit);
+    }
+    let registered = register(mesh, produced.as_deref(), seen, view, plan, input, &errors)?;
+    let placed = to_object_frame(&registered.mesh, &registered.world_from_mesh);
+    let (fitness, rmse) = quality_gate(mesh, &placed.mesh_in_world, &seen.cloud, &errors)?;
+    let hulls = convex_decomposition(&placed.metric, max_hulls).map_err(|e| {
+        errors.fail(
+            "compiler::decomposition_failed",
+            format!("convex decomposition failed: {e}"),
+            "repair the mesh (it must enclose a volume)",
+        )
+    })?;
+    // The directory first: the plan's asset paths are made relative to it as it exists.
+    std::fs::create_dir_all(&dir).map_err(|e| {
+        errors.fail(
+            "compiler::build_write",
+            format!("cannot create {}: {e}", dir.display()),
+            "check the output directory",
+        )
+    })?;
+    let cached = CachedFit {
+        stage_version: STAGE_VERSION,
+        source: registered.source,
+        assets: ObjectAssets {
+            mesh: relative(input.out_dir, &dir.join("mesh.obj")),
+            hulls: relative(input.out_dir, &dir.join("hulls.txt")),
+            world_from_object: placed.world_from_object,
+            scale: registered.world_from_mesh.scale,
+            fitness,
+            rmse,
+            cache_key: key,
+            links: Vec::new(),
+        },
+        runner_up_gap: registered.runner_up_gap,
+        hulls: hulls.len(),
+        triangles: placed.metric.triangles.len(),
+        input_mesh: registered.input_report,
     };
+    write_fit(&dir, &cached, &placed, &hulls, &seen.cloud, view, &errors)?;
+    Ok(Fitted {
+        metric: placed.metric,
+        cached,
+        dir,
+        from_cache: false,
+    })
+}
+
+/// Stage 1: the image-to-3D generator's mesh for `generate: true` (made, or taken from the
+/// generator's own cache); nothing for the other sources.
+fn produce(
+    mesh: &ObjectMesh,
+    view: &ViewConfig,
+    input: &StageInput,
+    errors: &SourceErrors,
+) -> Result<Option<PathBuf>, Diagnostic> {
+    if !matches!(mesh, ObjectMesh::ImageTo3d) {
+        return Ok(None);
+    }
+    let found = input.generator.as_ref().map_err(|e| match e {
+        GeneratorError::NotSet { .. } => Diagnostic::new(
+            "compiler::generator_not_set",
+            errors.span,
+            format!("the task asks for a generated mesh (`generate: true`), but {e}"),
+        )
+        .label("generate the mesh")
+        .help(format!(
+            "set {GENERATOR_ENV_VAR}=PROGRAM (run as `PROGRAM RGB MASK OUTPUT.obj`) or add `image_to_3d` to the config file (docs/real2sim.md); or give `generated: PATH`"
+        )),
+        other => errors.fail(
+            "compiler::generator_failed",
+            other.to_string(),
+            "fix the generator setting (docs/real2sim.md)",
+        ),
+    })?;
+    let made = generate(
+        found,
+        &input.task_dir.join(&view.rgb),
+        &input.task_dir.join(&view.mask),
+        input.out_dir,
+    )
+    .map_err(|e| {
+        errors.fail(
+            "compiler::generator_failed",
+            e.to_string(),
+            "run the generator by hand on the view's RGB and mask to see what goes wrong",
+        )
+    })?;
+    Ok(Some(made.mesh))
+}
+
+/// Stage 2: the cache key of a fit, the hash of everything it comes from: the stage's version
+/// and hull budget, the source, the source's content (file, generator output or library) and
+/// the view.
+fn cache_key(
+    mesh: &ObjectMesh,
+    produced: Option<&Path>,
+    plan: &Plan,
+    input: &StageInput,
+    view_key: &str,
+    max_hulls: u32,
+) -> String {
     let source_hash = match mesh {
         ObjectMesh::Generated { path } | ObjectMesh::Reference { path } => plan
             .inputs
@@ -664,7 +778,6 @@ fn fit_source(
             .map(|i| i.blake3.clone())
             .unwrap_or_default(),
         ObjectMesh::ImageTo3d => produced
-            .as_ref()
             .and_then(|p| std::fs::read(p).ok())
             .map(|bytes| blake3::hash(&bytes).to_hex().to_string())
             .unwrap_or_default(),
@@ -674,158 +787,197 @@ fn fit_source(
             library_hash(&input.task_dir.join(library))
         ),
     };
-    let key = {
-        let mut hasher = blake3::Hasher::new();
-        hasher.update(format!("zerobot real2sim v{STAGE_VERSION} hulls {max_hulls}\n").as_bytes());
-        hasher.update(serde_json::to_string(mesh).unwrap_or_default().as_bytes());
-        hasher.update(source_hash.as_bytes());
-        hasher.update(view_key.as_bytes());
-        hasher.finalize().to_hex().to_string()
-    };
-    let dir = input.out_dir.join("real2sim").join(&key[..16]);
-    if let Some(hit) = read_cache(&dir, &key) {
-        return Ok(hit);
-    }
+    let mut hasher = blake3::Hasher::new();
+    hasher.update(format!("zerobot real2sim v{STAGE_VERSION} hulls {max_hulls}\n").as_bytes());
+    hasher.update(serde_json::to_string(mesh).unwrap_or_default().as_bytes());
+    hasher.update(source_hash.as_bytes());
+    hasher.update(view_key.as_bytes());
+    hasher.finalize().to_hex().to_string()
+}
 
+/// Stage 3: the source registered to the view's cloud.
+fn register(
+    mesh: &ObjectMesh,
+    produced: Option<&Path>,
+    seen: &SeenView,
+    view: &ViewConfig,
+    plan: &Plan,
+    input: &StageInput,
+    errors: &SourceErrors,
+) -> Result<Registered, Diagnostic> {
     let camera = view.world_from_camera.position;
     let options = AlignOptions {
         inlier_distance: INLIER_DISTANCE,
         ..AlignOptions::default()
     };
-    let (source, raw, input_report, runner_up_gap, world_from_mesh) = match mesh {
-        ObjectMesh::Generated { .. } | ObjectMesh::Reference { .. } | ObjectMesh::ImageTo3d => {
-            let (disk, path) = match (mesh, &produced) {
-                (ObjectMesh::Generated { path } | ObjectMesh::Reference { path }, _) => {
-                    (input.task_dir.join(path), path.clone())
-                }
-                (_, Some(made)) => (made.clone(), made.display().to_string()),
-                _ => (PathBuf::new(), String::new()),
-            };
-            let path = &path;
-            let raw = load_mesh(&disk).map_err(|e| {
-                fail(
-                    "compiler::mesh_decode",
-                    format!("`{path}`: {e}"),
-                    "re-export the mesh",
-                )
-            })?;
-            let (clean, report) = prepare_mesh(&raw);
-            let fit = align_in_view(&clean, cloud, camera, observed, &options).map_err(|e| {
-                fail(
-                    "compiler::alignment_failed",
-                    format!("the mesh `{path}` could not be aligned to the view: {e}"),
-                    "check that the mesh is of the object the mask selects",
-                )
-            })?;
+    match mesh {
+        ObjectMesh::Generated { path } | ObjectMesh::Reference { path } => {
             let source = if matches!(mesh, ObjectMesh::Reference { .. }) {
                 "reference"
             } else {
                 "generated"
             };
-            (
-                source.to_owned(),
-                clean,
-                Some(report.clone()),
-                Some(fit.runner_up_gap),
-                fit.world_from_mesh,
-            )
+            let disk = input.task_dir.join(path);
+            register_file(source, &disk, path, seen, camera, &options, errors)
         }
-        ObjectMesh::PoissonFromView => {
-            let surface = poisson_mesh(cloud, &PoissonOptions::default()).map_err(|e| {
-                fail(
-                    "compiler::poisson_failed",
-                    format!("zb_noprior: Poisson reconstruction of the view's cloud failed: {e}"),
-                    "the view's cloud is too small or too flat to close into a surface",
-                )
-            })?;
-            (
-                "poisson_from_view".to_owned(),
-                surface,
-                None,
-                None,
-                Similarity::identity(),
-            )
+        ObjectMesh::ImageTo3d => {
+            let made = produced.map(Path::to_path_buf).unwrap_or_default();
+            let name = made.display().to_string();
+            register_file("generated", &made, &name, seen, camera, &options, errors)
         }
+        ObjectMesh::PoissonFromView => reconstruct_from_view(&seen.cloud, errors),
         ObjectMesh::NearestInLibrary { library } => {
-            let meshes = load_library(&input.task_dir.join(library)).map_err(|e| {
-                fail("compiler::library_unreadable", format!("acdc_nn: the mesh library `{library}`: {e}"), "build the library (`python3 scripts/library_from_packages.py`) or point the task at one")
-            })?;
-            // The task's own object never takes part in its retrieval.
-            let own: Vec<TriMesh> = plan
-                .inputs
-                .iter()
-                .filter(|i| i.role == "object.mesh.reference" || i.role == "object.mesh.generated")
-                .filter_map(|i| load_mesh(&input.task_dir.join(&i.path)).ok())
-                .collect();
-            let meshes: Vec<_> = meshes
-                .into_iter()
-                .filter(|m| !own.iter().any(|o| same_object(o, &m.mesh)))
-                .collect();
-            let ranking = rank_by_similarity(cloud, camera, &meshes);
-            if ranking.is_empty() {
-                return Err(fail(
-                    "compiler::library_unreadable",
-                    format!(
-                        "acdc_nn: the mesh library `{library}` holds no mesh but the task's own object"
-                    ),
-                    "add meshes of other objects to the library",
-                ));
-            }
-            // Retrieval then registration: the nearest few by the view's shape are each fitted,
-            // and the one that explains the view best is kept (a lone nearest mesh that cannot
-            // fit the view, e.g. a tray for a bowl, would fail the fitness gate).
-            let cloud_diagonal = points_diagonal(&cloud.points);
-            let mut fits = Vec::new();
-            let mut last_error = None;
-            for (index, _) in ranking.iter().take(RETRIEVAL_CANDIDATES) {
-                let Some(candidate) = meshes.get(*index) else {
-                    continue;
-                };
-                let (clean, report) = prepare_mesh(&candidate.mesh);
-                match align_in_view(&clean, cloud, camera, observed, &options) {
-                    Ok(fit) => {
-                        // A fit far larger than anything the view shows (a small disc blown
-                        // up under the table to take the bowl's cloud) ranks last.
-                        let fitted = fit.world_from_mesh.scale * points_diagonal(&clean.vertices);
-                        let plausible = fitted <= MAX_RETRIEVED_SIZE_RATIO * cloud_diagonal;
-                        let key = fit.fitness
-                            - fit.free_space_violation
-                            - if plausible { 0.0 } else { 1.0 };
-                        fits.push((key, candidate, clean, report, fit));
-                    }
-                    Err(e) => last_error = Some((candidate.name.clone(), e)),
-                }
-            }
-            // The highest key, then the lowest rmse; the nearer candidate on a tie.
-            let best_fit = fits.into_iter().reduce(|a, b| {
-                if b.0 > a.0 || (b.0 == a.0 && b.4.rmse < a.4.rmse) {
-                    b
-                } else {
-                    a
-                }
-            });
-            let Some((_, best, clean, report, fit)) = best_fit else {
-                let why = last_error
-                    .map(|(name, e)| format!(" (`{name}`: {e})"))
-                    .unwrap_or_default();
-                return Err(fail(
-                    "compiler::alignment_failed",
-                    format!("acdc_nn: no retrieved library mesh could be aligned{why}"),
-                    "check the library",
-                ));
-            };
-            (
-                format!("nearest_in_library:{}", best.name),
-                clean,
-                Some(report.clone()),
-                Some(fit.runner_up_gap),
-                fit.world_from_mesh,
-            )
+            retrieve_from_library(library, seen, camera, &options, plan, input, errors)
         }
-    };
+    }
+}
 
-    // The metric mesh in the object frame: scaled, centred on its bounding box, axes of the fit.
-    let scaled: Vec<[f64; 3]> = raw
+/// A mesh file (given, or the generator's) read, cleaned and aligned to the view by ICP.
+fn register_file(
+    source: &str,
+    disk: &Path,
+    path: &str,
+    seen: &SeenView,
+    camera: [f64; 3],
+    options: &AlignOptions,
+    errors: &SourceErrors,
+) -> Result<Registered, Diagnostic> {
+    let raw = load_mesh(disk).map_err(|e| {
+        errors.fail(
+            "compiler::mesh_decode",
+            format!("`{path}`: {e}"),
+            "re-export the mesh",
+        )
+    })?;
+    let (clean, report) = prepare_mesh(&raw);
+    let fit =
+        align_in_view(&clean, &seen.cloud, camera, seen.depth.as_ref(), options).map_err(|e| {
+            errors.fail(
+                "compiler::alignment_failed",
+                format!("the mesh `{path}` could not be aligned to the view: {e}"),
+                "check that the mesh is of the object the mask selects",
+            )
+        })?;
+    Ok(Registered {
+        source: source.to_owned(),
+        mesh: clean,
+        input_report: Some(report),
+        runner_up_gap: Some(fit.runner_up_gap),
+        world_from_mesh: fit.world_from_mesh,
+    })
+}
+
+/// ZeroBot without the prior (zb_noprior): a Poisson surface closed over the view's own cloud,
+/// already in the world frame.
+fn reconstruct_from_view(
+    cloud: &PointCloud,
+    errors: &SourceErrors,
+) -> Result<Registered, Diagnostic> {
+    let surface = poisson_mesh(cloud, &PoissonOptions::default()).map_err(|e| {
+        errors.fail(
+            "compiler::poisson_failed",
+            format!("zb_noprior: Poisson reconstruction of the view's cloud failed: {e}"),
+            "the view's cloud is too small or too flat to close into a surface",
+        )
+    })?;
+    Ok(Registered {
+        source: "poisson_from_view".to_owned(),
+        mesh: surface,
+        input_report: None,
+        runner_up_gap: None,
+        world_from_mesh: Similarity::identity(),
+    })
+}
+
+/// ACDC-NN: retrieval then registration. The library's meshes nearest the view by shape (the
+/// task's own object never among them) are each fitted, and the one that explains the view best
+/// is kept (a lone nearest mesh that cannot fit the view, e.g. a tray for a bowl, would fail the
+/// fitness gate).
+fn retrieve_from_library(
+    library: &str,
+    seen: &SeenView,
+    camera: [f64; 3],
+    options: &AlignOptions,
+    plan: &Plan,
+    input: &StageInput,
+    errors: &SourceErrors,
+) -> Result<Registered, Diagnostic> {
+    let cloud = &seen.cloud;
+    let meshes = load_library(&input.task_dir.join(library)).map_err(|e| {
+        errors.fail("compiler::library_unreadable", format!("acdc_nn: the mesh library `{library}`: {e}"), "build the library (`python3 scripts/library_from_packages.py`) or point the task at one")
+    })?;
+    let own: Vec<TriMesh> = plan
+        .inputs
+        .iter()
+        .filter(|i| i.role == "object.mesh.reference" || i.role == "object.mesh.generated")
+        .filter_map(|i| load_mesh(&input.task_dir.join(&i.path)).ok())
+        .collect();
+    let meshes: Vec<_> = meshes
+        .into_iter()
+        .filter(|m| !own.iter().any(|o| same_object(o, &m.mesh)))
+        .collect();
+    let ranking = rank_by_similarity(cloud, camera, &meshes);
+    if ranking.is_empty() {
+        return Err(errors.fail(
+            "compiler::library_unreadable",
+            format!(
+                "acdc_nn: the mesh library `{library}` holds no mesh but the task's own object"
+            ),
+            "add meshes of other objects to the library",
+        ));
+    }
+    let cloud_diagonal = points_diagonal(&cloud.points);
+    let mut fits = Vec::new();
+    let mut last_error = None;
+    for (index, _) in ranking.iter().take(RETRIEVAL_CANDIDATES) {
+        let Some(candidate) = meshes.get(*index) else {
+            continue;
+        };
+        let (clean, report) = prepare_mesh(&candidate.mesh);
+        match align_in_view(&clean, cloud, camera, seen.depth.as_ref(), options) {
+            Ok(fit) => {
+                // A fit far larger than anything the view shows (a small disc blown up under
+                // the table to take the bowl's cloud) ranks last.
+                let fitted = fit.world_from_mesh.scale * points_diagonal(&clean.vertices);
+                let plausible = fitted <= MAX_RETRIEVED_SIZE_RATIO * cloud_diagonal;
+                let key =
+                    fit.fitness - fit.free_space_violation - if plausible { 0.0 } else { 1.0 };
+                fits.push((key, candidate, clean, report, fit));
+            }
+            Err(e) => last_error = Some((candidate.name.clone(), e)),
+        }
+    }
+    // The highest key, then the lowest rmse; the nearer candidate on a tie.
+    let best_fit = fits.into_iter().reduce(|a, b| {
+        if b.0 > a.0 || (b.0 == a.0 && b.4.rmse < a.4.rmse) {
+            b
+        } else {
+            a
+        }
+    });
+    let Some((_, best, clean, report, fit)) = best_fit else {
+        let why = last_error
+            .map(|(name, e)| format!(" (`{name}`: {e})"))
+            .unwrap_or_default();
+        return Err(errors.fail(
+            "compiler::alignment_failed",
+            format!("acdc_nn: no retrieved library mesh could be aligned{why}"),
+            "check the library",
+        ));
+    };
+    Ok(Registered {
+        source: format!("nearest_in_library:{}", best.name),
+        mesh: clean,
+        input_report: Some(report),
+        runner_up_gap: Some(fit.runner_up_gap),
+        world_from_mesh: fit.world_from_mesh,
+    })
+}
+
+/// Stage 4: the metric mesh in the object frame (scaled, centred on its bounding box, axes of
+/// the fit) and the object's initial pose.
+fn to_object_frame(mesh: &TriMesh, world_from_mesh: &Similarity) -> Placed {
+    let scaled: Vec<[f64; 3]> = mesh
         .vertices
         .iter()
         .map(|v| v.map(|c| c * world_from_mesh.scale))
@@ -837,12 +989,12 @@ fn fit_source(
             .iter()
             .map(|v| [v[0] - centre[0], v[1] - centre[1], v[2] - centre[2]])
             .collect(),
-        triangles: raw.triangles.clone(),
+        triangles: mesh.triangles.clone(),
     };
     // world = R·(s·v) + t = R·(v_object + c) + t, so world_from_object = (R, t + R·c).
     let rigid = Similarity {
         scale: 1.0,
-        ..world_from_mesh
+        ..*world_from_mesh
     };
     let world_from_object_sim = rigid.compose(&Similarity {
         scale: 1.0,
@@ -859,16 +1011,30 @@ fn fit_source(
         quat_wxyz: wxyz(&world_from_object_sim.rotation),
     };
     let mesh_in_world = world_mesh(&metric, &world_from_object);
-    let (fitness, rmse) = fit_quality(&mesh_in_world, cloud, INLIER_DISTANCE);
-    // The Poisson surface is built from the cloud itself, and a retrieved mesh is the nearest
-    // the library holds (a library with no bowl gives a bowl a poor fit): how well either
-    // explains the cloud is its quality as a baseline, reported, not a failed alignment.
+    Placed {
+        metric,
+        world_from_object,
+        mesh_in_world,
+    }
+}
+
+/// Stage 5: how much of the view's cloud the placed mesh explains, `(fitness, rmse)`; too little
+/// fails the fit. The Poisson surface is built from the cloud itself, and a retrieved mesh is
+/// the nearest the library holds (a library with no bowl gives a bowl a poor fit): how well
+/// either explains the cloud is its quality as a baseline, reported, not a failed alignment.
+fn quality_gate(
+    mesh: &ObjectMesh,
+    mesh_in_world: &TriMesh,
+    cloud: &PointCloud,
+    errors: &SourceErrors,
+) -> Result<(f64, f64), Diagnostic> {
+    let (fitness, rmse) = fit_quality(mesh_in_world, cloud, INLIER_DISTANCE);
     let baseline = matches!(
         mesh,
         ObjectMesh::PoissonFromView | ObjectMesh::NearestInLibrary { .. }
     );
     if fitness < MIN_FITNESS && !baseline {
-        return Err(fail(
+        return Err(errors.fail(
             "compiler::alignment_failed",
             format!(
                 "the fitted mesh explains only {:.0}% of the view's points (at least {:.0}% needed)",
@@ -878,23 +1044,23 @@ fn fit_source(
             "the mesh does not match the object in the view: check the mesh, the mask and the camera pose",
         ));
     }
-    let hulls = convex_decomposition(&metric, max_hulls).map_err(|e| {
-        fail(
-            "compiler::decomposition_failed",
-            format!("convex decomposition failed: {e}"),
-            "repair the mesh (it must enclose a volume)",
-        )
-    })?;
+    Ok((fitness, rmse))
+}
 
-    std::fs::create_dir_all(&dir).map_err(|e| {
-        fail(
-            "compiler::build_write",
-            format!("cannot create {}: {e}", dir.display()),
-            "check the output directory",
-        )
-    })?;
+/// Stage 7: the fit's files into its (existing) directory, each written atomically, `fit.json` last (its presence with the
+/// right key is what makes the directory a cache hit): the metric mesh, its hulls and the
+/// report picture of the fit over the view.
+fn write_fit(
+    dir: &Path,
+    cached: &CachedFit,
+    placed: &Placed,
+    hulls: &[ConvexHull],
+    cloud: &PointCloud,
+    view: &ViewConfig,
+    errors: &SourceErrors,
+) -> Result<(), Diagnostic> {
     let write_error = |e: std::io::Error| {
-        fail(
+        errors.fail(
             "compiler::build_write",
             format!("cannot write into {}: {e}", dir.display()),
             "check the output directory",
@@ -902,12 +1068,17 @@ fn fit_source(
     };
     write_atomic(
         &dir.join("mesh.obj"),
-        obj_text(&metric, &source, "object frame at the bounding-box centre").as_bytes(),
+        obj_text(
+            &placed.metric,
+            &cached.source,
+            "object frame at the bounding-box centre",
+        )
+        .as_bytes(),
     )
     .map_err(write_error)?;
-    write_hulls(&dir.join("hulls.txt"), &hulls).map_err(write_error)?;
+    write_hulls(&dir.join("hulls.txt"), hulls).map_err(write_error)?;
     let picture = render_report(
-        &mesh_in_world,
+        &placed.mesh_in_world,
         cloud,
         &view.intrinsics,
         &view.world_from_camera,
@@ -917,32 +1088,8 @@ fn fit_source(
         .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
         .map_err(|e| write_error(std::io::Error::other(e.to_string())))?;
     write_atomic(&dir.join("report.png"), &png).map_err(write_error)?;
-    let cached = CachedFit {
-        stage_version: STAGE_VERSION,
-        source,
-        assets: ObjectAssets {
-            mesh: relative(input.out_dir, &dir.join("mesh.obj")),
-            hulls: relative(input.out_dir, &dir.join("hulls.txt")),
-            world_from_object,
-            scale: world_from_mesh.scale,
-            fitness,
-            rmse,
-            cache_key: key.clone(),
-            links: Vec::new(),
-        },
-        runner_up_gap,
-        hulls: hulls.len(),
-        triangles: metric.triangles.len(),
-        input_mesh: input_report,
-    };
-    let json = serde_json::to_string_pretty(&cached).unwrap_or_default();
-    write_atomic(&dir.join("fit.json"), json.as_bytes()).map_err(write_error)?;
-    Ok(Fitted {
-        metric,
-        cached,
-        dir,
-        from_cache: false,
-    })
+    let json = serde_json::to_string_pretty(cached).unwrap_or_default();
+    write_atomic(&dir.join("fit.json"), json.as_bytes()).map_err(write_error)
 }
 
 fn read_cache(dir: &Path, key: &str) -> Option<Fitted> {

@@ -88,7 +88,7 @@ impl Learner {
         let episode_steps = episode_horizon(config);
         Ok(Learner {
             observation_size: vec_env.context().layout.len,
-            action_size: if contact_mode { 6 } else { 7 },
+            action_size: action_size(space.kind),
             sampler,
             stages,
             contact_mode,
@@ -334,10 +334,11 @@ pub fn run_episodes_observed(
                 };
                 let chosen =
                     choose_contacts(learner, &needs, &stage, acting, rng, &mut rollout, &keys)?;
-                for (i, candidate) in chosen.iter().enumerate().filter(|(i, _)| needs[*i]) {
+                for (i, scored) in chosen.iter().enumerate().filter(|(i, _)| needs[*i]) {
                     decisions[i] += 1;
-                    let refused = teleport(learner, i, candidate.as_ref(), &mut rollout)?;
-                    contacts[i] = candidate.as_ref().filter(|_| !refused).map(|c| c.kind);
+                    let candidate = scored.as_ref().map(|(c, _)| c);
+                    let refused = teleport(learner, i, candidate, &mut rollout)?;
+                    contacts[i] = candidate.filter(|_| !refused).map(|c| c.kind);
                     if let Some(c) = candidate {
                         observer.contact(&learner.vec_env, i, c, refused);
                     }
@@ -451,9 +452,24 @@ pub fn policy_outputs(
     (normalized, means, values)
 }
 
+/// The policy's action size in an action space of `kind`: a 6-DoF move (residual on the goal
+/// flow, or direct) after a contact, or the 6-DoF move and the gripper's closing from the home
+/// pose.
+pub fn action_size(kind: ActionKind) -> usize {
+    if kind == ActionKind::Contact { 6 } else { 7 }
+}
+
+/// The networks' sizes of `config`'s learner, `(observation, action)`, known without building a
+/// world (as a controller loading a trained policy needs them).
+pub fn network_sizes(config: &EnvConfig) -> Result<(usize, usize), BuildError> {
+    let layout = crate::state::StateLayout::new(&config.train.observation)?;
+    Ok((layout.len, action_size(config.train.action_space.kind)))
+}
+
 /// Samples candidates for the envs that `needs` (stage `stage[i]`'s contact types), scores them
 /// with V(s′) and picks one each: argmax at test time, else a draw from the softmax/uniform
-/// mixture. `None` for an env with no valid candidate (or that needs none).
+/// mixture; each with the V(s′) it was scored with. `None` for an env with no valid candidate
+/// (or that needs none).
 pub fn choose_contacts(
     learner: &Learner,
     needs: &[bool],
@@ -462,7 +478,7 @@ pub fn choose_contacts(
     rng: &mut SplitMix64,
     rollout: &mut Rollout,
     keys: &DecisionKeys,
-) -> Result<Vec<Option<Candidate>>, EnvError> {
+) -> Result<Vec<Option<(Candidate, f32)>>, EnvError> {
     if learner.octree {
         return choose_octree_contacts(learner, needs, stage, acting, rng, rollout, keys);
     }
@@ -504,7 +520,8 @@ pub fn choose_contacts(
         }
         let scores = &values[offset..offset + candidates.len()];
         offset += candidates.len();
-        chosen[i] = pick(acting, scores, rng).and_then(|k| candidates.into_iter().nth(k));
+        chosen[i] = pick(acting, scores, rng)
+            .and_then(|k| Some((candidates.into_iter().nth(k)?, *scores.get(k)?)));
     }
     Ok(chosen)
 }
@@ -576,10 +593,10 @@ fn choose_octree_contacts(
     rng: &mut SplitMix64,
     rollout: &mut Rollout,
     keys: &DecisionKeys,
-) -> Result<Vec<Option<Candidate>>, EnvError> {
+) -> Result<Vec<Option<(Candidate, f32)>>, EnvError> {
     let root = Cell::workspace(learner.vec_env.context());
     let mut cells: Vec<Option<Cell>> = needs.iter().map(|&b| b.then_some(root)).collect();
-    let mut chosen: Vec<Option<Candidate>> = vec![None; needs.len()];
+    let mut chosen: Vec<Option<(Candidate, f32)>> = vec![None; needs.len()];
     for level in 0..OCTREE_LEVELS as u64 {
         if cells.iter().all(Option::is_none) {
             break;
@@ -626,7 +643,7 @@ fn choose_octree_contacts(
             match pick(acting, scores, rng) {
                 Some(k) => {
                     cells[i] = Some(found[k].0);
-                    chosen[i] = Some(found[k].1);
+                    chosen[i] = Some((found[k].1, scores[k]));
                 }
                 None => cells[i] = None,
             }
