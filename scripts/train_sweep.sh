@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# Trains tasks over seeds and prints, per run, the wall-clock time at which the greedy success
-# rate first passed the task's threshold (or "-" when it did not within the budget) and the final
+# Trains tasks over seeds and prints, per run, the wall-clock time at which the stopping rule's
+# success rate first passed the task's threshold (the confirmation's under the default
+# `confirmed` rule; "-" when it did not within the budget), the iterations, and the final
 # evaluation. The benchmark behind docs/benchmarks.md's "seven tasks × five seeds" table.
 #
 #   scripts/train_sweep.sh [TASK.yaml ...]        (default: every task in tasks/)
-#   SEEDS="0 1 2 3 4" TIME_LIMIT=400 EVAL_EPISODES=2 OUT=runs/sweep VARIANT=zerobot scripts/train_sweep.sh
+#   SEEDS="0 1 2 3 4" TIME_LIMIT=400 EVAL_ENVS=256 EVAL_EPISODES=10 STOPPING=confirmed \
+#     OUT=runs/sweep VARIANT=zerobot BIN=./target/release/zerobot scripts/train_sweep.sh
 #
 # Run it on an otherwise idle machine: the times are wall-clock. Needs a release build
 # (`cargo build --release`). NO_ASSETS=1 skips the real2sim stage (`train --no-assets`).
@@ -12,9 +14,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 seeds=${SEEDS:-"0 1 2 3 4"}
 limit=${TIME_LIMIT:-400}
-eval_episodes=${EVAL_EPISODES:-2}
+eval_episodes=${EVAL_EPISODES:-10}
+eval_envs=${EVAL_ENVS:-256}
 out=${OUT:-runs/sweep}
-bin=./target/release/zerobot
+bin=${BIN:-./target/release/zerobot}
 tasks=("$@")
 [ ${#tasks[@]} -gt 0 ] || tasks=(tasks/*.yaml)
 mkdir -p "$out"
@@ -22,6 +25,8 @@ for task in "${tasks[@]}"; do
   name=$(basename "$task" .yaml)
   flags=(--variant "${VARIANT:-zerobot}")
   [ -n "${NO_ASSETS:-}" ] && flags+=(--no-assets)
+  [ -n "${STOPPING:-}" ] && flags+=(--stopping "$STOPPING")
+  [ "$eval_episodes" -gt 0 ] && flags+=(--eval-envs "$eval_envs")
   for seed in $seeds; do
     run="$out/$name-s$seed"
     if [ -f "$run/eval.json" ]; then continue; fi
@@ -30,7 +35,7 @@ for task in "${tasks[@]}"; do
       --eval-episodes "$eval_episodes" -o "$run" > "$run.log" 2>&1 || echo "$run failed (see $run.log)"
   done
 done
-printf '%-18s %4s %10s %8s %10s\n' task seed reached_s final_s eval
+printf '%-18s %4s %10s %8s %10s %10s\n' task seed reached_s final_s iterations eval
 for run in "$out"/*-s*/; do
   run=${run%/}
   [ -f "$run/metrics.csv" ] || continue
@@ -39,9 +44,10 @@ for run in "$out"/*-s*/; do
   awk -F, -v t="${threshold:-0.8}" -v name="${base%-s*}" -v seed="${base##*-s}" \
     -v eval_rate="$(grep -o '"success_rate": *[0-9.]*' "$run/eval.json" 2>/dev/null | grep -o '[0-9.]*$')" '
     NR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; next }
-    { last = $col["wall_s"]
+    { last = $col["wall_s"]; iterations = $col["iteration"]
       e = $col["eval_success_rate"]
+      if ("confirm_success_rate" in col && $col["confirm_success_rate"] != "") e = $col["confirm_success_rate"]
       if (reached == "" && e != "" && e + 0 >= t) reached = $col["wall_s"] }
-    END { printf "%-18s %4s %10s %8.1f %9s%%\n", name, seed, (reached == "" ? "-" : sprintf("%.1f", reached)),
-          last, (eval_rate == "" ? "-" : sprintf("%.1f", eval_rate * 100)) }' "$run/metrics.csv"
+    END { printf "%-18s %4s %10s %8.1f %10s %9s%%\n", name, seed, (reached == "" ? "-" : sprintf("%.1f", reached)),
+          last, iterations, (eval_rate == "" ? "-" : sprintf("%.1f", eval_rate * 100)) }' "$run/metrics.csv"
 done

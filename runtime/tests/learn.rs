@@ -464,10 +464,17 @@ fn cem_improves_its_open_loop_sequence_and_a_resumed_run_repeats_it_exactly() {
     let columns = |dir: &std::path::Path| -> Vec<String> {
         let text = std::fs::read_to_string(dir.join("metrics.csv")).expect("metrics.csv");
         // Everything but the wall-clock columns (wall_s, rollout_s, update_s).
+        let header: Vec<&str> = text.lines().next().unwrap_or("").split(',').collect();
+        let clock = |i: usize| matches!(header[i], "wall_s" | "rollout_s" | "update_s");
         text.lines()
             .map(|l| {
                 let f: Vec<&str> = l.split(',').collect();
-                [&f[..1], &f[2..f.len() - 2]].concat().join(",")
+                assert_eq!(f.len(), header.len(), "{l}");
+                (0..f.len())
+                    .filter(|&i| !clock(i))
+                    .map(|i| f[i])
+                    .collect::<Vec<_>>()
+                    .join(",")
             })
             .collect()
     };

@@ -283,14 +283,17 @@ pub enum ContactEverySpec {
 #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StoppingSpec {
-    /// `greedy_window` (zerobot's default: the success rate of recent training episodes) or
-    /// `checkpoint_eval` (the paper's: each checkpoint evaluated on `envs` × `episodes`).
+    /// `confirmed` (zerobot's default: the greedy window of the last 128 evaluation episodes
+    /// passes, then a confirmation on `episodes` fresh episodes judged at their end passes too),
+    /// `greedy_window` (the window alone) or `checkpoint_eval` (the paper's: each checkpoint
+    /// evaluated on `envs` × `episodes`).
     pub rule: Sp<StoppingRule>,
     /// `checkpoint_eval` only: parallel evaluation environments per checkpoint. Default 256.
     #[serde(default)]
     #[schemars(range(min = 1, max = 65536))]
     pub envs: Option<Sp<u32>>,
-    /// `checkpoint_eval` only: episodes per environment per checkpoint. Default 10.
+    /// `checkpoint_eval`: episodes per environment per checkpoint (default 10); `confirmed`:
+    /// episodes of the confirmation in all (default 512).
     #[serde(default)]
     #[schemars(range(min = 1, max = 100000))]
     pub episodes: Option<Sp<u32>>,
@@ -300,7 +303,9 @@ pub struct StoppingSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum StoppingRule {
-    /// zerobot's default: the success rate over a window of recent training episodes.
+    /// zerobot's default: the greedy window, then a confirmation on fresh episodes.
+    Confirmed,
+    /// The success rate over a window of recent greedy evaluation episodes.
     GreedyWindow,
     /// The paper's: each checkpoint evaluated greedily on `envs` × `episodes` episodes.
     CheckpointEval,
@@ -310,6 +315,7 @@ impl StoppingRule {
     /// The name used in sweep files.
     pub const fn as_str(self) -> &'static str {
         match self {
+            StoppingRule::Confirmed => "confirmed",
             StoppingRule::GreedyWindow => "greedy_window",
             StoppingRule::CheckpointEval => "checkpoint_eval",
         }
@@ -876,18 +882,27 @@ fn check_executor(out: &mut Vec<Diagnostic>, executor: &ExecutorSpec) {
 }
 
 fn check_stopping(out: &mut Vec<Diagnostic>, path: &str, stopping: &StoppingSpec) {
-    if stopping.rule.value == StoppingRule::CheckpointEval {
-        return;
-    }
-    for (key, value) in [("envs", &stopping.envs), ("episodes", &stopping.episodes)] {
-        if let Some(value) = value {
+    let rule = stopping.rule.value;
+    for (key, value, rules) in [
+        ("envs", &stopping.envs, "`rule: checkpoint_eval` only"),
+        (
+            "episodes",
+            &stopping.episodes,
+            "`rule: checkpoint_eval` and `rule: confirmed` only",
+        ),
+    ] {
+        let used = match key {
+            "envs" => rule == StoppingRule::CheckpointEval,
+            _ => rule != StoppingRule::GreedyWindow,
+        };
+        if let (Some(value), false) = (value, used) {
             out.push(
                 Diagnostic::new(
                     "sweep::stopping_option_unused",
                     value.span,
                     format!(
-                        "`{path}.{key}` applies to `rule: checkpoint_eval` only, not to `rule: {}`",
-                        stopping.rule.value.as_str()
+                        "`{path}.{key}` applies to {rules}, not to `rule: {}`",
+                        rule.as_str()
                     ),
                 )
                 .label("not used by this rule")

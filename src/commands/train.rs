@@ -19,7 +19,8 @@ use zerobot_runtime::learn::episodes::{Learner, Unobserved, episode_horizon};
 use zerobot_runtime::learn::eval::{EvalHooks, EvalResult, evaluate_observed};
 use zerobot_runtime::learn::net::ActorCritic;
 use zerobot_runtime::learn::train::{
-    AnyTrainer, EpisodeEnd, TrainError, TrainOptions, TrainState, load_policy, write_atomic,
+    AnyTrainer, CONFIRM_EPISODES, EpisodeEnd, Stopping, TrainError, TrainOptions, TrainState,
+    load_policy, write_atomic,
 };
 use zerobot_runtime::transfer::{Judge, Perception, TrackingNoise};
 
@@ -55,9 +56,23 @@ pub struct TrainArgs {
     /// Stop after this many PPO iterations.
     #[arg(long)]
     pub max_iterations: Option<u64>,
-    /// Episodes per env of the final evaluation (0: none).
-    #[arg(long, default_value_t = 2)]
+    /// Episodes per env of the final evaluation (0: none). The default, with --eval-envs, is
+    /// the paper's protocol: 256 envs × 10 episodes, success judged at the episode's end.
+    #[arg(long, default_value_t = 10)]
     pub eval_episodes: usize,
+    /// Envs of the final evaluation.
+    #[arg(long, default_value_t = 256, value_parser = crate::commands::envs_flag)]
+    pub eval_envs: usize,
+    /// When training stops, besides the time limit: `confirmed` (the greedy window of the last
+    /// 128 episodes passes the threshold, then --confirm-episodes fresh episodes judged at their
+    /// end pass it too), `greedy-window` (the window alone: stops on a noisy high) or
+    /// `checkpoint-eval` (the paper's: every 10th iteration evaluated on 256 envs × 10
+    /// episodes, not counted in the wall clock). A resumed run keeps its own rule.
+    #[arg(long, value_enum, default_value_t = StoppingArg::Confirmed)]
+    pub stopping: StoppingArg,
+    /// Episodes of the confirmation (`--stopping confirmed`).
+    #[arg(long, default_value_t = CONFIRM_EPISODES, value_parser = episodes_flag)]
+    pub confirm_episodes: usize,
     /// Where the plan and its assets are built. Default: build/<task name>.
     #[arg(long)]
     pub build_dir: Option<PathBuf>,
@@ -75,6 +90,33 @@ pub struct TrainArgs {
     #[command(flatten)]
     pub path_flags: PathFlags,
 }
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StoppingArg {
+    Confirmed,
+    GreedyWindow,
+    CheckpointEval,
+}
+
+impl TrainArgs {
+    /// The stopping rule the flags ask for.
+    pub fn stopping_rule(&self) -> Stopping {
+        match self.stopping {
+            StoppingArg::Confirmed => Stopping::Confirmed {
+                episodes: self.confirm_episodes,
+            },
+            StoppingArg::GreedyWindow => Stopping::GreedyWindow,
+            StoppingArg::CheckpointEval => Stopping::CheckpointEval {
+                envs: CHECKPOINT_EVAL_ENVS,
+                episodes: CHECKPOINT_EVAL_EPISODES,
+            },
+        }
+    }
+}
+
+/// `--stopping checkpoint-eval`: the paper's checkpoint evaluation, 256 envs × 10 episodes.
+pub const CHECKPOINT_EVAL_ENVS: usize = 256;
+pub const CHECKPOINT_EVAL_EPISODES: usize = 10;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum EpisodeEndArg {
@@ -206,6 +248,14 @@ pub(crate) struct RunInfo {
     /// `horizon` when training episodes always run to the horizon (`--episode-end horizon`).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub(crate) to_horizon: bool,
+    /// The stopping rule; absent in runs of a zerobot from before the confirmed rule, which
+    /// stopped on the greedy window.
+    #[serde(default = "greedy_window")]
+    pub(crate) stopping: Stopping,
+}
+
+fn greedy_window() -> Stopping {
+    Stopping::GreedyWindow
 }
 
 pub(crate) fn git_revision() -> String {
@@ -288,6 +338,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
                 .unwrap_or(prepared.config.train.time_limit_s),
             envs: args.envs,
             to_horizon: args.episode_end == EpisodeEndArg::Horizon,
+            stopping: args.stopping_rule(),
         };
         let plan_json = zerobot_compiler::plan_json(&prepared.plan);
         let info_json = serde_json::to_string_pretty(&info).unwrap_or_default() + "\n";
@@ -317,7 +368,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         envs: args.envs.or(info.envs),
         threads: None,
         progress: progress.sink(),
-        stopping: Default::default(),
+        stopping: info.stopping,
         episode_end: if info.to_horizon {
             EpisodeEnd::AtHorizon
         } else {
@@ -330,12 +381,13 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         Err(e) => return fail(e),
     };
     eprintln!(
-        "training {} ({}), seed {}, {} envs, {} s budget → {}",
+        "training {} ({}), seed {}, {} envs, {} s budget, stopping: {} → {}",
         plan.task.name,
         info.variant,
         info.seed,
         trainer.num_envs(),
         info.time_limit_s,
+        stopping_text(info.stopping),
         run_dir.display()
     );
     let outcome = trainer.run(&options);
@@ -345,7 +397,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         Err(e) => return fail(e),
     };
     println!(
-        "{}: {} after {} iterations, {} env steps, {:.1} s (last success rate {:.1}%, threshold {:.0}%)",
+        "{}: {} after {} iterations, {} env steps, {:.1} s ({} success rate {:.1}%, threshold {:.0}%)",
         plan.task.name,
         if outcome.reached_threshold {
             "reached the success threshold"
@@ -355,12 +407,13 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         outcome.iterations,
         outcome.env_steps,
         outcome.wall_s,
+        outcome.stopping.name(),
         outcome.success_rate * 100.0,
         config.train.success_threshold * 100.0
     );
     if args.eval_episodes > 0 {
         let spec = EvalSpec {
-            envs: trainer.num_envs(),
+            envs: args.eval_envs,
             episodes: args.eval_episodes,
             world: EvalWorld::Trained,
             success_at: SuccessAt::End,
@@ -370,13 +423,61 @@ pub fn train(args: &TrainArgs) -> ExitCode {
             Ok(r) => r,
             Err(e) => return fail(e),
         };
-        let text = serde_json::to_string_pretty(&result).unwrap_or_default() + "\n";
+        let record = EvalRecord {
+            result: &result,
+            envs: args.eval_envs,
+            episodes_per_env: args.eval_episodes,
+            success_at: "end",
+            training: TrainingRecord {
+                stopping: outcome.stopping,
+                reached_threshold: outcome.reached_threshold,
+                stopping_success_rate: outcome.success_rate,
+                iterations: outcome.iterations,
+                wall_s: outcome.wall_s,
+            },
+        };
+        let text = serde_json::to_string_pretty(&record).unwrap_or_default() + "\n";
         if let Err(e) = write_atomic(&run_dir.join("eval.json"), text.as_bytes()) {
             return fail(e);
         }
         println!("{}", eval_line(&result));
     }
     ExitCode::SUCCESS
+}
+
+/// `eval.json`: the final evaluation, its protocol, and how the training it judges stopped.
+#[derive(Serialize)]
+struct EvalRecord<'a> {
+    #[serde(flatten)]
+    result: &'a EvalResult,
+    envs: usize,
+    episodes_per_env: usize,
+    /// When success is judged: at the episode's end (the paper's rule).
+    success_at: &'static str,
+    training: TrainingRecord,
+}
+
+#[derive(Serialize)]
+struct TrainingRecord {
+    stopping: Stopping,
+    reached_threshold: bool,
+    /// The stopping rule's success rate when training ended.
+    stopping_success_rate: f64,
+    iterations: u64,
+    wall_s: f64,
+}
+
+/// The stopping rule in words, for the log.
+fn stopping_text(stopping: Stopping) -> String {
+    match stopping {
+        Stopping::GreedyWindow => "the greedy window of 128 episodes".to_owned(),
+        Stopping::Confirmed { episodes } => {
+            format!("the greedy window, confirmed on {episodes} fresh episodes")
+        }
+        Stopping::CheckpointEval { envs, episodes } => {
+            format!("checkpoint evaluation on {envs} envs × {episodes} episodes")
+        }
+    }
 }
 
 /// The memory check of a training run of `config` with `--envs` `flag`, else the run's own

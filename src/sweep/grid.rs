@@ -25,6 +25,8 @@ use crate::report::render_text;
 /// Evaluation environments, episodes per environment: the paper's protocol (256 × 10).
 pub const DEFAULT_EVAL_ENVS: u32 = 256;
 pub const DEFAULT_EVAL_EPISODES: u32 = 10;
+/// Episodes of the confirmed rule's confirmation (the runtime's default).
+pub const DEFAULT_CONFIRM_EPISODES: u32 = zerobot_runtime::learn::train::CONFIRM_EPISODES as u32;
 
 /// One training run of a sweep: a plan variant of a task with one seed and the group's settings.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -83,8 +85,10 @@ pub enum ContactEvery {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case", tag = "rule")]
 pub enum StoppingRule {
-    /// zerobot's default: the success rate over recent training episodes.
+    /// The success rate over the last greedy evaluation episodes (lenient).
     GreedyWindow,
+    /// zerobot's default: the greedy window, then a confirmation on `episodes` fresh episodes.
+    Confirmed { episodes: u32 },
     /// The paper's: each checkpoint evaluated greedily on `envs` × `episodes` episodes.
     CheckpointEval { envs: u32, episodes: u32 },
 }
@@ -216,6 +220,12 @@ impl StoppingRule {
     fn of(spec: &StoppingSpec) -> Self {
         match spec.rule.value {
             RuleSpec::GreedyWindow => StoppingRule::GreedyWindow,
+            RuleSpec::Confirmed => StoppingRule::Confirmed {
+                episodes: spec
+                    .episodes
+                    .as_ref()
+                    .map_or(DEFAULT_CONFIRM_EPISODES, |e| e.value),
+            },
             RuleSpec::CheckpointEval => StoppingRule::CheckpointEval {
                 envs: spec.envs.as_ref().map_or(DEFAULT_EVAL_ENVS, |e| e.value),
                 episodes: spec

@@ -57,6 +57,11 @@ pub struct RunRecord {
     /// task's threshold; `None` when it did not within the budget.
     pub time_to_threshold_s: Option<f64>,
     pub reached: bool,
+    /// The stopping rule the run trained under (`confirmed`, `greedy_window`,
+    /// `checkpoint_eval`); records written before the field were all `greedy_window` or the
+    /// sweep file's rule.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub stopping: String,
     pub time_limit_s: f64,
     /// Training wall-clock seconds used and environment steps taken.
     pub train_wall_s: f64,

@@ -187,7 +187,11 @@ pub fn cell_plan(plan: &Plan, cell: &Cell) -> Result<Plan, String> {
 
 fn stopping_of(cell: &Cell) -> Stopping {
     match cell.training.stopping {
-        None | Some(StoppingRule::GreedyWindow) => Stopping::GreedyWindow,
+        None => Stopping::default(),
+        Some(StoppingRule::GreedyWindow) => Stopping::GreedyWindow,
+        Some(StoppingRule::Confirmed { episodes }) => Stopping::Confirmed {
+            episodes: episodes as usize,
+        },
         Some(StoppingRule::CheckpointEval { envs, episodes }) => Stopping::CheckpointEval {
             envs: envs as usize,
             episodes: episodes as usize,
@@ -282,6 +286,7 @@ pub fn run_cell(
             time_limit_s: variant,
             envs: None,
             to_horizon: cell.training.to_horizon,
+            stopping: stopping_of(cell),
         };
         write_atomic(
             &run.join("plan.json"),
@@ -325,7 +330,8 @@ pub fn run_cell(
         threads,
         // Into the cell's log: a line every 10 s.
         progress: progress.sink(),
-        stopping: stopping_of(cell),
+        // The run's own rule (a run begun by an older zerobot keeps the greedy window it ran).
+        stopping: info.stopping,
         episode_end: if info.to_horizon {
             EpisodeEnd::AtHorizon
         } else {
@@ -430,6 +436,7 @@ pub fn run_cell(
         mesh_time_s: mesh_times.get(&cell.variant).copied().unwrap_or(0.0),
         time_to_threshold_s,
         reached: time_to_threshold_s.is_some(),
+        stopping: info.stopping.name().to_owned(),
         time_limit_s: info.time_limit_s,
         train_wall_s: trained["wall_s"].as_f64().unwrap_or(0.0),
         env_steps: trained["env_steps"].as_u64().unwrap_or(0),
@@ -446,7 +453,9 @@ pub fn run_cell(
     Ok(record)
 }
 
-/// The stopping rule's success rate against training wall-clock seconds, from `metrics.csv`.
+/// The stopping rule's success rate against training wall-clock seconds, from `metrics.csv`:
+/// at each evaluation, the confirmation's rate where one ran (the confirmed rule's deciding
+/// figure), else the greedy window's or the checkpoint evaluation's (`eval_success_rate`).
 pub fn read_curve(path: &Path) -> Result<Vec<[f64; 2]>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| io_error("read", path, e))?;
     let mut lines = text.lines();
@@ -458,11 +467,16 @@ pub fn read_curve(path: &Path) -> Result<Vec<[f64; 2]>, String> {
             path.display()
         ));
     };
+    let confirm = column("confirm_success_rate");
     Ok(lines
         .filter_map(|line| {
             let fields: Vec<&str> = line.split(',').collect();
             let w = fields.get(wall)?.parse::<f64>().ok()?;
-            let r = fields.get(rate)?.parse::<f64>().ok()?;
+            let confirmed = confirm.and_then(|c| fields.get(c)?.parse::<f64>().ok());
+            let r = match confirmed {
+                Some(r) => r,
+                None => fields.get(rate)?.parse::<f64>().ok()?,
+            };
             Some([w, r])
         })
         .collect())

@@ -9,9 +9,10 @@
 //! itself), runs each for one episode from the same initial state (one seed per iteration, so the
 //! members are ranked on equal terms, and a new one every iteration, so the mean is fitted to the
 //! randomisation over the run), and refits the Gaussian to the `elites` with the highest
-//! returns. Every [`EVAL_EVERY`] iterations the mean sequence is run open loop from the
-//! evaluation seeds, and the run stops, as PPO's does, when the last [`EVAL_WINDOW`] of those
-//! episodes pass the task's success threshold, at the time limit, or after `iterations`.
+//! returns. Every [`EVAL_EVERY`](crate::learn::train::EVAL_EVERY) iterations the mean sequence is run open loop from the
+//! evaluation seeds, and the run stops by the same rule as PPO's ([`crate::learn::run_loop`]:
+//! by default the last [`EVAL_WINDOW`] of those episodes pass the task's success threshold and
+//! a confirmation on fresh seeds passes too), at the time limit, or after `iterations`.
 //!
 //! What the run learns is the sequence: `checkpoint/cem.json` holds it with the Gaussian, the
 //! generator and the counters, written atomically; as with PPO, iterations start from freshly
@@ -30,10 +31,10 @@ use crate::env::Action;
 use crate::error::{BuildError, EnvError};
 use crate::learn::episodes::{EpisodeObserver, Learner, Unobserved};
 use crate::learn::eval::{EVAL_SEED_BASE, EvalHooks, EvalResult, eval_seeds, result_of};
-use crate::learn::run_loop::{Iterate, run_loop};
+use crate::learn::run_loop::{Iterate, StopRecord, run_loop};
 use crate::learn::train::{
-    EVAL_EVERY, EVAL_WINDOW, IterationMetrics, ProgressDetail, SUCCESS_WINDOW, TrainError,
-    TrainOptions, TrainOutcome, checkpoint_dir, io, push_outcomes, success_share, write_atomic,
+    EVAL_WINDOW, IterationMetrics, ProgressDetail, SUCCESS_WINDOW, TrainError, TrainOptions,
+    TrainOutcome, checkpoint_dir, io, push_outcomes, success_share, write_atomic,
 };
 use crate::math::SplitMix64;
 use crate::world::EnvConfig;
@@ -62,6 +63,9 @@ pub struct CemState {
     pub recent: VecDeque<bool>,
     /// Outcomes of the last open-loop evaluations of the mean, at most [`EVAL_WINDOW`].
     pub greedy: VecDeque<bool>,
+    /// What the stopping rule's evaluations found.
+    #[serde(flatten)]
+    pub stop: StopRecord,
 }
 
 impl CemState {
@@ -211,6 +215,7 @@ impl CemTrainer {
             std: vec![INITIAL_STD.max(cem.min_std as f32); steps * action_size],
             recent: VecDeque::new(),
             greedy: VecDeque::new(),
+            stop: StopRecord::default(),
         };
         Ok(CemTrainer {
             learner,
@@ -248,8 +253,7 @@ impl CemTrainer {
         SplitMix64::for_stream(self.state.seed ^ 0xCE11_5EED, self.state.iteration).next_u64()
     }
 
-    /// One iteration: sample, run, refit (and, every [`EVAL_EVERY`], the greedy evaluation of
-    /// the mean sequence). Returns its `metrics.csv` row.
+    /// One iteration: sample, run, refit. Returns its `metrics.csv` row.
     pub fn iterate(&mut self) -> Result<IterationMetrics, TrainError> {
         let started = Instant::now();
         let n = self.learner.num_envs();
@@ -289,12 +293,6 @@ impl CemTrainer {
         s.wall_s += started.elapsed().as_secs_f64();
         let successes = outcomes.iter().filter(|o| o.success).count();
         let mean_return = returns.iter().sum::<f64>() / n.max(1) as f64;
-        let eval = if s.iteration.is_multiple_of(EVAL_EVERY) {
-            Some(self.greedy_evaluation()?)
-        } else {
-            None
-        };
-        let s = &self.state;
         Ok(IterationMetrics {
             iteration: s.iteration,
             wall_s: s.wall_s,
@@ -302,7 +300,7 @@ impl CemTrainer {
             episodes: s.episodes,
             success_rate: successes as f64 / n.max(1) as f64,
             window_success_rate: s.window_success_rate(),
-            eval_success_rate: eval,
+            eval_success_rate: None,
             mean_return,
             // No PPO update, no contact candidates, no K.
             update: None,
@@ -314,6 +312,7 @@ impl CemTrainer {
             uniform_k: None,
             rollout_s,
             update_s,
+            ..IterationMetrics::default()
         })
     }
 
@@ -366,8 +365,50 @@ impl Iterate for CemTrainer {
         self.iterate()
     }
 
-    fn stopping_rate(&self, _options: &TrainOptions) -> Option<f64> {
-        self.state.greedy_success_rate()
+    fn window_evaluation(&mut self) -> Result<f64, TrainError> {
+        self.greedy_evaluation()
+    }
+
+    fn window(&self) -> Option<(f64, usize)> {
+        Some((self.state.greedy_success_rate()?, self.state.greedy.len()))
+    }
+
+    /// The mean sequence open loop on `envs` fresh envs (the population's count when `None`),
+    /// `rounds` episodes each from the evaluation seeds of `seed`, judged at the episode's end.
+    fn fresh_evaluation(
+        &mut self,
+        envs: Option<usize>,
+        rounds: usize,
+        seed: u64,
+    ) -> Result<EvalResult, TrainError> {
+        let judge =
+            crate::transfer::Judge::at_end(crate::learn::episodes::episode_horizon(&self.config));
+        let context = crate::env::EnvContext::new(&self.config)?.with_judge(judge);
+        let envs = envs.unwrap_or(self.learner.num_envs()).max(1);
+        let threads = self.learner.vec_env.threads();
+        let mut learner = Learner::with_context(&self.config, context, envs, threads)?;
+        Ok(evaluate_sequence(
+            &mut learner,
+            &self.state.mean,
+            rounds.max(1),
+            seed,
+        )?)
+    }
+
+    fn add_wall_s(&mut self, seconds: f64) {
+        self.state.wall_s += seconds;
+    }
+
+    fn num_envs(&self) -> usize {
+        self.learner.num_envs()
+    }
+
+    fn stop_record(&self) -> StopRecord {
+        self.state.stop
+    }
+
+    fn set_stop_record(&mut self, record: StopRecord) {
+        self.state.stop = record;
     }
 
     fn iteration_cap(&self, options: &TrainOptions) -> u64 {
@@ -394,10 +435,6 @@ impl Iterate for CemTrainer {
 
     fn config(&self) -> &EnvConfig {
         &self.config
-    }
-
-    fn final_success_rate(&self) -> f64 {
-        self.state.greedy_success_rate().unwrap_or(0.0)
     }
 }
 

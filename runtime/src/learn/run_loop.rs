@@ -2,24 +2,71 @@
 //! stopping rule passes the success threshold, the time limit or the iteration cap; append each
 //! iteration's typed row to `metrics.csv`; report progress to the caller; checkpoint every
 //! `checkpoint_every` iterations, on reaching the threshold, and at the end.
+//!
+//! The stopping rules ([`Stopping`]) live here, the same for every trainer. Every
+//! [`EVAL_EVERY`] iterations the rule's evaluation runs:
+//! - `GreedyWindow`: one greedy episode per training env; the run stops when the last
+//!   [`EVAL_WINDOW`](crate::learn::train::EVAL_WINDOW) such episodes pass the threshold;
+//! - `Confirmed` (the default): the same window, and when it passes, a confirmation of at least
+//!   `episodes` greedy episodes on fresh evaluation seeds, judged at the episode's end as the
+//!   final evaluation judges; the run stops only when the confirmation passes too. Both count in
+//!   the wall clock, so a noisy high costs time instead of ending the run;
+//! - `CheckpointEval` (the paper's): the checkpoint evaluated on `envs` × `episodes` fresh
+//!   episodes, not counted in the wall clock.
 
 use std::io::Write;
+use std::time::Instant;
 
+use serde::{Deserialize, Serialize};
+
+use crate::learn::eval::EvalResult;
 use crate::learn::train::{
-    IterationMetrics, IterationProgress, ProgressDetail, TrainError, TrainOptions, TrainOutcome,
-    io, open_metrics,
+    EVAL_EVERY, IterationMetrics, IterationProgress, ProgressDetail, Stopping, TrainError,
+    TrainOptions, TrainOutcome, io, open_metrics,
 };
 use crate::world::EnvConfig;
+
+/// What the stopping rules have found so far, kept in the checkpoint (a resumed run that had
+/// passed stays passed).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct StopRecord {
+    /// The last checkpoint evaluation's success rate (`Stopping::CheckpointEval`).
+    #[serde(default)]
+    pub checkpoint_eval: Option<f64>,
+    /// The last confirmation's success rate (`Stopping::Confirmed`), and the episodes it ran.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confirmed: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confirmed_episodes: Option<usize>,
+}
 
 /// What the loop needs of a trainer.
 pub(crate) trait Iterate {
     /// Iterations done so far, the training seconds they took and their env steps.
     fn progress_so_far(&self) -> (u64, f64, u64);
-    /// One iteration, with the stopping rule's evaluation when one is due
-    /// (`eval_success_rate` is then set).
+    /// One iteration, without the stopping rule's evaluations.
     fn iterate_once(&mut self, options: &TrainOptions) -> Result<IterationMetrics, TrainError>;
-    /// The stopping rule's current success rate.
-    fn stopping_rate(&self, options: &TrainOptions) -> Option<f64>;
+    /// One greedy episode per training env from evaluation seeds; the outcomes join the window
+    /// of the last [`EVAL_WINDOW`](crate::learn::train::EVAL_WINDOW), whose success rate it
+    /// returns. Counted in `wall_s`.
+    fn window_evaluation(&mut self) -> Result<f64, TrainError>;
+    /// The window's success rate and its episodes; `None` before the first evaluation.
+    fn window(&self) -> Option<(f64, usize)>;
+    /// `rounds` greedy episodes on each of `envs` fresh envs (the training's count when `None`)
+    /// from the evaluation seeds of `seed`, success judged at the episode's end (as the final
+    /// evaluation judges). Not counted in `wall_s`.
+    fn fresh_evaluation(
+        &mut self,
+        envs: Option<usize>,
+        rounds: usize,
+        seed: u64,
+    ) -> Result<EvalResult, TrainError>;
+    /// Adds `seconds` to the training's wall clock.
+    fn add_wall_s(&mut self, seconds: f64);
+    /// Training envs.
+    fn num_envs(&self) -> usize;
+    fn stop_record(&self) -> StopRecord;
+    fn set_stop_record(&mut self, record: StopRecord);
     /// No iteration beyond this one.
     fn iteration_cap(&self, options: &TrainOptions) -> u64;
     /// The trainer's own figures for the progress line.
@@ -28,8 +75,85 @@ pub(crate) trait Iterate {
     fn run_dir(&self) -> &std::path::Path;
     /// The variant it trains (its success threshold, how often to checkpoint).
     fn config(&self) -> &EnvConfig;
-    /// The success rate a finished run reports.
-    fn final_success_rate(&self) -> f64;
+    /// The success rate the rule must reach, and the iterations between checkpoints.
+    fn schedule(&self) -> (f64, u64) {
+        let train = &self.config().train;
+        (
+            train.success_threshold,
+            u64::from(train.checkpoint_every.max(1)),
+        )
+    }
+}
+
+/// The seeds of the confirmation after iteration `iteration` (the evaluation seeds of
+/// `CONFIRM_SEED + iteration`): fresh for every confirmation, and apart from the final
+/// evaluation's (seed 0) and the checkpoint evaluations'.
+pub const CONFIRM_SEED: u64 = 0xC0_0000;
+
+/// The rounds of `envs` envs that make at least `episodes` episodes.
+pub fn rounds_for(episodes: usize, envs: usize) -> usize {
+    episodes.max(1).div_ceil(envs.max(1))
+}
+
+/// Whether the rule has passed `threshold` by what `record` and the window hold.
+fn passed(trainer: &impl Iterate, stopping: Stopping, threshold: f64) -> bool {
+    let record = trainer.stop_record();
+    match stopping {
+        Stopping::GreedyWindow => trainer.window().is_some_and(|(r, _)| r >= threshold),
+        Stopping::Confirmed { .. } => record.confirmed.is_some_and(|r| r >= threshold),
+        Stopping::CheckpointEval { .. } => record.checkpoint_eval.is_some_and(|r| r >= threshold),
+    }
+}
+
+/// The success rate the rule reads now: the window's, or once a confirmation has passed, the
+/// confirmation's; the last checkpoint evaluation's.
+fn stopping_rate(trainer: &impl Iterate, stopping: Stopping, threshold: f64) -> Option<f64> {
+    let record = trainer.stop_record();
+    match stopping {
+        Stopping::GreedyWindow => trainer.window().map(|(r, _)| r),
+        Stopping::Confirmed { .. } if passed(trainer, stopping, threshold) => record.confirmed,
+        Stopping::Confirmed { .. } => trainer.window().map(|(r, _)| r),
+        Stopping::CheckpointEval { .. } => record.checkpoint_eval,
+    }
+}
+
+/// The rule's evaluation after iteration `m.iteration`, written into `m`.
+fn evaluate_rule(
+    trainer: &mut impl Iterate,
+    stopping: Stopping,
+    threshold: f64,
+    m: &mut IterationMetrics,
+) -> Result<(), TrainError> {
+    m.stopping_rule = Some(stopping.name());
+    let mut record = trainer.stop_record();
+    match stopping {
+        Stopping::GreedyWindow | Stopping::Confirmed { .. } => {
+            let rate = trainer.window_evaluation()?;
+            m.eval_success_rate = Some(rate);
+            m.stopping_episodes = trainer.window().map(|(_, n)| n);
+            if let Stopping::Confirmed { episodes } = stopping
+                && rate >= threshold
+            {
+                let started = Instant::now();
+                let rounds = rounds_for(episodes, trainer.num_envs());
+                let result = trainer.fresh_evaluation(None, rounds, CONFIRM_SEED + m.iteration)?;
+                trainer.add_wall_s(started.elapsed().as_secs_f64());
+                m.confirm_success_rate = Some(result.success_rate);
+                m.stopping_episodes = Some(result.episodes);
+                record.confirmed = Some(result.success_rate);
+                record.confirmed_episodes = Some(result.episodes);
+            }
+        }
+        Stopping::CheckpointEval { envs, episodes } => {
+            let result = trainer.fresh_evaluation(Some(envs), episodes, 0xC4EC ^ m.iteration)?;
+            m.eval_success_rate = Some(result.success_rate);
+            m.stopping_episodes = Some(result.episodes);
+            record.checkpoint_eval = Some(result.success_rate);
+        }
+    }
+    trainer.set_stop_record(record);
+    m.wall_s = trainer.progress_so_far().1;
+    Ok(())
 }
 
 /// Runs `trainer` as the module says.
@@ -40,31 +164,29 @@ pub(crate) fn run_loop(
     let metrics_path = trainer.run_dir().join("metrics.csv");
     let (iteration, _, _) = trainer.progress_so_far();
     let mut metrics = open_metrics(&metrics_path, iteration)?;
-    let train = &trainer.config().train;
-    let (threshold, every) = (
-        train.success_threshold,
-        u64::from(train.checkpoint_every.max(1)),
-    );
+    let (threshold, every) = trainer.schedule();
     let cap = trainer.iteration_cap(options);
-    let mut reached = trainer
-        .stopping_rate(options)
-        .is_some_and(|r| r >= threshold);
+    let stopping = options.stopping;
+    let mut reached = passed(trainer, stopping, threshold);
     loop {
         let (iteration, wall_s, _) = trainer.progress_so_far();
         if reached || wall_s >= options.time_limit_s || iteration >= cap {
             break;
         }
-        let m = trainer.iterate_once(options)?;
+        let mut m = trainer.iterate_once(options)?;
+        if m.iteration.is_multiple_of(EVAL_EVERY) {
+            evaluate_rule(trainer, stopping, threshold, &mut m)?;
+            reached = passed(trainer, stopping, threshold);
+        }
         writeln!(metrics, "{}", m.csv()).map_err(io("write", &metrics_path))?;
         metrics.flush().map_err(io("write", &metrics_path))?;
-        reached = m.eval_success_rate.is_some_and(|r| r >= threshold);
         options.progress.report(&IterationProgress {
             iteration: m.iteration,
             wall_s: m.wall_s,
             time_limit_s: options.time_limit_s,
             env_steps: m.env_steps,
             success_rate: m.window_success_rate,
-            stopping_rate: trainer.stopping_rate(options),
+            stopping_rate: stopping_rate(trainer, stopping, threshold),
             threshold,
             detail: trainer.detail(&m),
         });
@@ -78,7 +200,217 @@ pub(crate) fn run_loop(
         iterations,
         env_steps,
         wall_s,
-        success_rate: trainer.final_success_rate(),
+        success_rate: stopping_rate(trainer, stopping, threshold).unwrap_or(0.0),
         reached_threshold: reached,
+        stopping,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::eval::result_of;
+    use crate::learn::train::EVAL_WINDOW;
+
+    /// A trainer whose window evaluations and fresh evaluations return scripted rates: the
+    /// rules' logic without physics.
+    struct Scripted {
+        dir: tempfile::TempDir,
+        iteration: u64,
+        wall_s: f64,
+        /// The window's rate after each window evaluation, in turn (the last repeats).
+        windows: Vec<f64>,
+        window: Option<f64>,
+        /// Every fresh evaluation's rate.
+        fresh: f64,
+        fresh_calls: Vec<(Option<usize>, usize, u64)>,
+        record: StopRecord,
+    }
+
+    impl Scripted {
+        fn new(windows: &[f64], fresh: f64) -> Self {
+            Scripted {
+                dir: tempfile::tempdir().expect("tempdir"),
+                iteration: 0,
+                wall_s: 0.0,
+                windows: windows.to_vec(),
+                window: None,
+                fresh,
+                fresh_calls: Vec::new(),
+                record: StopRecord::default(),
+            }
+        }
+    }
+
+    impl Iterate for Scripted {
+        fn progress_so_far(&self) -> (u64, f64, u64) {
+            (self.iteration, self.wall_s, self.iteration * 100)
+        }
+        fn iterate_once(&mut self, _: &TrainOptions) -> Result<IterationMetrics, TrainError> {
+            self.iteration += 1;
+            self.wall_s += 1.0;
+            Ok(IterationMetrics {
+                iteration: self.iteration,
+                wall_s: self.wall_s,
+                ..IterationMetrics::default()
+            })
+        }
+        fn window_evaluation(&mut self) -> Result<f64, TrainError> {
+            let at = (self.iteration / EVAL_EVERY) as usize - 1;
+            let rate = self.windows[at.min(self.windows.len() - 1)];
+            self.window = Some(rate);
+            Ok(rate)
+        }
+        fn window(&self) -> Option<(f64, usize)> {
+            self.window.map(|r| (r, EVAL_WINDOW))
+        }
+        fn fresh_evaluation(
+            &mut self,
+            envs: Option<usize>,
+            rounds: usize,
+            seed: u64,
+        ) -> Result<EvalResult, TrainError> {
+            self.fresh_calls.push((envs, rounds, seed));
+            let n = rounds * envs.unwrap_or(64);
+            let successes = (self.fresh * n as f64).round() as usize;
+            Ok(result_of(successes, n, 0.0))
+        }
+        fn add_wall_s(&mut self, seconds: f64) {
+            self.wall_s += seconds;
+        }
+        fn num_envs(&self) -> usize {
+            64
+        }
+        fn stop_record(&self) -> StopRecord {
+            self.record
+        }
+        fn set_stop_record(&mut self, record: StopRecord) {
+            self.record = record;
+        }
+        fn iteration_cap(&self, options: &TrainOptions) -> u64 {
+            options.max_iterations.unwrap_or(u64::MAX)
+        }
+        fn detail(&self, _: &IterationMetrics) -> ProgressDetail {
+            ProgressDetail::Cem { mean_std: 0.0 }
+        }
+        fn checkpoint(&self) -> Result<(), TrainError> {
+            Ok(())
+        }
+        fn run_dir(&self) -> &std::path::Path {
+            self.dir.path()
+        }
+        fn config(&self) -> &EnvConfig {
+            unreachable!("the schedule is scripted")
+        }
+        fn schedule(&self) -> (f64, u64) {
+            (0.8, 1000)
+        }
+    }
+
+    fn options(stopping: Stopping, max_iterations: u64) -> TrainOptions {
+        TrainOptions {
+            seed: 0,
+            time_limit_s: 1e9,
+            max_iterations: Some(max_iterations),
+            envs: None,
+            threads: None,
+            progress: Default::default(),
+            stopping,
+            episode_end: Default::default(),
+        }
+    }
+
+    fn metrics_rows(trainer: &Scripted) -> Vec<Vec<String>> {
+        let text = std::fs::read_to_string(trainer.dir.path().join("metrics.csv")).unwrap();
+        text.lines()
+            .map(|l| l.split(',').map(str::to_owned).collect())
+            .collect()
+    }
+
+    #[test]
+    fn the_greedy_window_stops_on_a_noisy_pass_that_the_confirmation_refuses() {
+        // The window passes at its first evaluation (0.85), but the policy is a 62.5 % policy.
+        let windows = [0.85, 0.7, 0.9, 0.75];
+        let mut lenient = Scripted::new(&windows, 0.625);
+        let outcome = run_loop(&mut lenient, &options(Stopping::GreedyWindow, 40)).unwrap();
+        assert!(outcome.reached_threshold);
+        assert_eq!(outcome.iterations, 10, "stops at the first window pass");
+        assert!(lenient.fresh_calls.is_empty());
+
+        let mut honest = Scripted::new(&windows, 0.625);
+        let rule = Stopping::Confirmed { episodes: 512 };
+        let outcome = run_loop(&mut honest, &options(rule, 40)).unwrap();
+        assert!(!outcome.reached_threshold, "{outcome:?}");
+        assert_eq!(outcome.iterations, 40);
+        // One confirmation per window pass (iterations 10 and 30), 8 rounds of 64 envs each,
+        // on seeds never used twice.
+        assert_eq!(
+            honest.fresh_calls,
+            vec![(None, 8, CONFIRM_SEED + 10), (None, 8, CONFIRM_SEED + 30)]
+        );
+        assert_eq!(honest.record.confirmed, Some(0.625));
+        assert_eq!(honest.record.confirmed_episodes, Some(512));
+        // The window's rate, not the refused confirmation's, is what the rule reads now.
+        assert_eq!(outcome.success_rate, 0.75);
+
+        let header = metrics_header();
+        let rows = metrics_rows(&honest);
+        let column = |name: &str| header.iter().position(|h| h == name).unwrap();
+        let row10 = &rows[10];
+        assert_eq!(row10[column("stopping_rule")], "confirmed");
+        assert_eq!(row10[column("eval_success_rate")], "0.8500");
+        assert_eq!(row10[column("confirm_success_rate")], "0.6250");
+        assert_eq!(row10[column("stopping_episodes")], "512");
+        let row20 = &rows[20];
+        assert_eq!(
+            row20[column("confirm_success_rate")],
+            "",
+            "no pass, no confirmation"
+        );
+        assert_eq!(row20[column("stopping_episodes")], EVAL_WINDOW.to_string());
+        assert!(rows.iter().all(|r| r.len() == header.len()));
+    }
+
+    #[test]
+    fn a_confirmed_pass_stops_the_run_and_counts_in_the_wall_clock() {
+        let mut trainer = Scripted::new(&[0.5, 0.82], 0.81);
+        let rule = Stopping::Confirmed { episodes: 500 };
+        let outcome = run_loop(&mut trainer, &options(rule, 100)).unwrap();
+        assert!(outcome.reached_threshold);
+        assert_eq!(outcome.iterations, 20);
+        // 500 episodes on 64 envs: 8 rounds (512 episodes).
+        assert_eq!(trainer.fresh_calls, vec![(None, 8, CONFIRM_SEED + 20)]);
+        assert_eq!(outcome.success_rate, trainer.record.confirmed.unwrap());
+        assert!(outcome.wall_s >= 20.0);
+        // A resumed run that had passed stays passed: no further iteration.
+        let again = run_loop(&mut trainer, &options(rule, 100)).unwrap();
+        assert!(again.reached_threshold);
+        assert_eq!(again.iterations, 20);
+    }
+
+    #[test]
+    fn the_checkpoint_rule_reads_its_own_evaluation_of_every_checkpoint() {
+        let mut trainer = Scripted::new(&[0.99], 0.5);
+        let rule = Stopping::CheckpointEval {
+            envs: 256,
+            episodes: 10,
+        };
+        let outcome = run_loop(&mut trainer, &options(rule, 20)).unwrap();
+        assert!(
+            !outcome.reached_threshold,
+            "the window is not what it reads"
+        );
+        assert_eq!(
+            trainer.fresh_calls,
+            vec![(Some(256), 10, 0xC4EC ^ 10), (Some(256), 10, 0xC4EC ^ 20)]
+        );
+        assert_eq!(trainer.window, None, "no window evaluation under this rule");
+    }
+
+    fn metrics_header() -> Vec<String> {
+        crate::learn::train::METRICS_COLUMNS
+            .split(',')
+            .map(str::to_owned)
+            .collect()
+    }
 }

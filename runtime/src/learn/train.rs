@@ -24,7 +24,7 @@ use crate::learn::episodes::{Acting, Learner, Rollout, Streams, run_episodes};
 use crate::learn::net::ActorCritic;
 use crate::learn::normalize::{RewardScaler, RunningMeanStd};
 use crate::learn::ppo::{Batch, Hyper, UpdateStats, gae, update};
-use crate::learn::run_loop::{Iterate, run_loop};
+use crate::learn::run_loop::{Iterate, StopRecord, run_loop};
 use crate::math::SplitMix64;
 use crate::world::EnvConfig;
 use zerobot_plan::{Algorithm, PpoConfig};
@@ -32,7 +32,7 @@ use zerobot_plan::{Algorithm, PpoConfig};
 /// The policy's initial log standard deviation (σ ≈ 0.37 of the step limit).
 pub const INITIAL_LOG_STD: f32 = -1.0;
 /// The columns of `metrics.csv`, in order.
-pub const METRICS_COLUMNS: &str = "iteration,wall_s,env_steps,episodes,success_rate,window_success_rate,eval_success_rate,mean_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,candidates_sampled,candidates_valid,no_valid_contact,nan_resets,workspace_resets,uniform_k,rollout_s,update_s";
+pub const METRICS_COLUMNS: &str = "iteration,wall_s,env_steps,episodes,success_rate,window_success_rate,eval_success_rate,mean_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,candidates_sampled,candidates_valid,no_valid_contact,nan_resets,workspace_resets,uniform_k,rollout_s,update_s,stopping_rule,stopping_episodes,confirm_success_rate";
 
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
@@ -178,17 +178,45 @@ impl EpisodeEnd {
     }
 }
 
-/// What success rate the stopping rule reads, every [`EVAL_EVERY`] iterations.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// What success rate the stopping rule reads, every [`EVAL_EVERY`] iterations (the rules
+/// are applied in [`crate::learn::run_loop`]). As `run.json` keeps it:
+/// `{"rule": "confirmed", "episodes": 512}`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "rule", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Stopping {
-    /// zerobot's: one greedy episode per training env, the last [`EVAL_WINDOW`] episodes pooled
-    /// (the evaluation's time counts in `wall_s`).
-    #[default]
+    /// One greedy episode per training env, the last [`EVAL_WINDOW`] episodes pooled (the
+    /// evaluation's time counts in `wall_s`). Lenient: a run stops on a noisy high.
     GreedyWindow,
+    /// zerobot's default: the greedy window passes, then a confirmation of at least `episodes`
+    /// greedy episodes on fresh seeds, judged at the episode's end, passes too (both count in
+    /// `wall_s`).
+    Confirmed { episodes: usize },
     /// The paper's: the checkpoint evaluated on `envs` envs × `episodes` episodes, success
     /// judged at the episode's end. Its time is not counted in `wall_s` (the paper's
     /// wall-clock is training time; its evaluations ran on the side).
     CheckpointEval { envs: usize, episodes: usize },
+}
+
+/// Episodes of the default rule's confirmation.
+pub const CONFIRM_EPISODES: usize = 512;
+
+impl Default for Stopping {
+    fn default() -> Self {
+        Stopping::Confirmed {
+            episodes: CONFIRM_EPISODES,
+        }
+    }
+}
+
+impl Stopping {
+    /// The rule's name in `metrics.csv`, `run.json` and sweep files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Stopping::GreedyWindow => "greedy_window",
+            Stopping::Confirmed { .. } => "confirmed",
+            Stopping::CheckpointEval { .. } => "checkpoint_eval",
+        }
+    }
 }
 
 /// The PPO hyperparameters the trainer uses when the plan gives none: the lowering's defaults.
@@ -216,9 +244,10 @@ pub struct TrainState {
     /// [`EVAL_WINDOW`] episodes: the success rate the stopping rule reads.
     #[serde(default)]
     pub greedy: VecDeque<bool>,
-    /// The last checkpoint evaluation's success rate under [`Stopping::CheckpointEval`].
-    #[serde(default)]
-    pub checkpoint_eval: Option<f64>,
+    /// What the stopping rule's evaluations found (the checkpoint evaluation's and the
+    /// confirmation's rates).
+    #[serde(flatten)]
+    pub stop: StopRecord,
 }
 
 /// A greedy evaluation (one episode per env, evaluation seeds) runs every this many iterations.
@@ -283,6 +312,12 @@ pub struct IterationMetrics {
     /// Wall time of the iteration's episodes and of its update (PPO's, or CEM's refit).
     pub rollout_s: f64,
     pub update_s: f64,
+    /// On an evaluation iteration: the stopping rule's name, the episodes its rate is over (the
+    /// window's, the confirmation's or the checkpoint evaluation's) and the confirmation's
+    /// success rate when one ran.
+    pub stopping_rule: Option<&'static str>,
+    pub stopping_episodes: Option<usize>,
+    pub confirm_success_rate: Option<f64>,
 }
 
 impl IterationMetrics {
@@ -297,7 +332,7 @@ impl IterationMetrics {
             None => ",,,,,".to_owned(),
         };
         format!(
-            "{},{:.3},{},{},{:.4},{:.4},{},{:.5},{update},{},{},{},{},{},{},{:.3},{:.3}",
+            "{},{:.3},{},{},{:.4},{:.4},{},{:.5},{update},{},{},{},{},{},{},{:.3},{:.3},{},{},{}",
             self.iteration,
             self.wall_s,
             self.env_steps,
@@ -313,7 +348,10 @@ impl IterationMetrics {
             self.workspace_resets,
             or_blank(self.uniform_k.map(|k| format!("{k:.3}"))),
             self.rollout_s,
-            self.update_s
+            self.update_s,
+            self.stopping_rule.unwrap_or_default(),
+            or_blank(self.stopping_episodes.map(|n| n.to_string())),
+            or_blank(self.confirm_success_rate.map(|r| format!("{r:.4}"))),
         )
     }
 }
@@ -342,8 +380,10 @@ pub struct TrainOutcome {
     pub iterations: u64,
     pub env_steps: u64,
     pub wall_s: f64,
+    /// The stopping rule's success rate at the end (see [`crate::learn::run_loop`]).
     pub success_rate: f64,
     pub reached_threshold: bool,
+    pub stopping: Stopping,
 }
 
 fn check_supported(config: &EnvConfig, variant: &str) -> Result<(), TrainError> {
@@ -393,7 +433,7 @@ impl Trainer {
             last_success_rate: 0.0,
             recent: VecDeque::new(),
             greedy: VecDeque::new(),
-            checkpoint_eval: None,
+            stop: StopRecord::default(),
         };
         Ok(Trainer {
             learner,
@@ -543,6 +583,7 @@ impl Trainer {
             uniform_k: Some(uniform_k),
             rollout_s,
             update_s,
+            ..IterationMetrics::default()
         })
     }
 
@@ -605,29 +646,30 @@ impl Trainer {
         Ok(self.state.greedy_success_rate().unwrap_or(0.0))
     }
 
-    /// The paper's checkpoint evaluation: `envs` × `episodes` episodes from evaluation seeds,
-    /// argmax contacts and mean actions, success judged at the episode's end; not counted in
-    /// `wall_s`. Its rate is kept for the stopping rule (and a resumed run).
-    pub fn checkpoint_evaluation(
+    /// `rounds` greedy episodes on each of `envs` fresh envs (the training's count when `None`)
+    /// from the evaluation seeds of `seed`: argmax contacts and mean actions, success judged at
+    /// the episode's end. Not counted in `wall_s` (the paper's checkpoint evaluation, and the
+    /// default rule's confirmation, whose time the loop adds).
+    pub fn fresh_evaluation(
         &mut self,
-        envs: usize,
-        episodes: usize,
-    ) -> Result<f64, TrainError> {
+        envs: Option<usize>,
+        rounds: usize,
+        seed: u64,
+    ) -> Result<crate::learn::eval::EvalResult, TrainError> {
         let judge =
             crate::transfer::Judge::at_end(crate::learn::episodes::episode_horizon(&self.config));
         let context = crate::env::EnvContext::new(&self.config)?.with_judge(judge);
         let threads = self.learner.vec_env.threads();
-        let mut learner = Learner::with_context(&self.config, context, envs.max(1), threads)?;
+        let envs = envs.unwrap_or(self.learner.num_envs()).max(1);
+        let mut learner = Learner::with_context(&self.config, context, envs, threads)?;
         let model = self.model.valid();
-        let result = crate::learn::eval::evaluate(
+        Ok(crate::learn::eval::evaluate(
             &mut learner,
             &model,
             &self.state.observations,
-            episodes.max(1),
-            0xC4EC ^ self.state.iteration,
-        )?;
-        self.state.checkpoint_eval = Some(result.success_rate);
-        Ok(result.success_rate)
+            rounds.max(1),
+            seed,
+        )?)
     }
 
     /// Writes the checkpoint (networks, optimiser, normalisers, generator, counters) atomically.
@@ -654,25 +696,41 @@ impl Iterate for Trainer {
         )
     }
 
-    fn iterate_once(&mut self, options: &TrainOptions) -> Result<IterationMetrics, TrainError> {
-        let mut m = self.iterate()?;
-        if self.state.iteration.is_multiple_of(EVAL_EVERY) {
-            m.eval_success_rate = Some(match options.stopping {
-                Stopping::GreedyWindow => self.greedy_evaluation()?,
-                Stopping::CheckpointEval { envs, episodes } => {
-                    self.checkpoint_evaluation(envs, episodes)?
-                }
-            });
-            m.wall_s = self.state.wall_s;
-        }
-        Ok(m)
+    fn iterate_once(&mut self, _options: &TrainOptions) -> Result<IterationMetrics, TrainError> {
+        self.iterate()
     }
 
-    fn stopping_rate(&self, options: &TrainOptions) -> Option<f64> {
-        match options.stopping {
-            Stopping::GreedyWindow => self.state.greedy_success_rate(),
-            Stopping::CheckpointEval { .. } => self.state.checkpoint_eval,
-        }
+    fn window_evaluation(&mut self) -> Result<f64, TrainError> {
+        self.greedy_evaluation()
+    }
+
+    fn window(&self) -> Option<(f64, usize)> {
+        Some((self.state.greedy_success_rate()?, self.state.greedy.len()))
+    }
+
+    fn fresh_evaluation(
+        &mut self,
+        envs: Option<usize>,
+        rounds: usize,
+        seed: u64,
+    ) -> Result<crate::learn::eval::EvalResult, TrainError> {
+        Trainer::fresh_evaluation(self, envs, rounds, seed)
+    }
+
+    fn add_wall_s(&mut self, seconds: f64) {
+        self.state.wall_s += seconds;
+    }
+
+    fn num_envs(&self) -> usize {
+        self.learner.num_envs()
+    }
+
+    fn stop_record(&self) -> StopRecord {
+        self.state.stop
+    }
+
+    fn set_stop_record(&mut self, record: StopRecord) {
+        self.state.stop = record;
     }
 
     fn iteration_cap(&self, options: &TrainOptions) -> u64 {
@@ -696,10 +754,6 @@ impl Iterate for Trainer {
 
     fn config(&self) -> &EnvConfig {
         &self.config
-    }
-
-    fn final_success_rate(&self) -> f64 {
-        self.state.greedy_success_rate().unwrap_or(0.0)
     }
 }
 
@@ -754,6 +808,7 @@ impl AnyTrainer {
 /// `iteration` (what a resumed run has not redone).
 pub(crate) fn open_metrics(path: &Path, iteration: u64) -> Result<fs::File, TrainError> {
     let mut kept = vec![METRICS_COLUMNS.to_string()];
+    let width = METRICS_COLUMNS.split(',').count();
     if iteration > 0
         && let Ok(text) = fs::read_to_string(path)
     {
@@ -766,7 +821,12 @@ pub(crate) fn open_metrics(path: &Path, iteration: u64) -> Result<fs::File, Trai
                         .and_then(|v| v.parse::<u64>().ok())
                         .is_some_and(|i| i <= iteration)
                 })
-                .map(str::to_string),
+                // A run begun by an older zerobot has fewer columns: its rows are padded
+                // with blanks to the header's width.
+                .map(|line| {
+                    let missing = width.saturating_sub(line.split(',').count());
+                    format!("{line}{}", ",".repeat(missing))
+                }),
         );
     }
     write_atomic(path, (kept.join("\n") + "\n").as_bytes())?;
