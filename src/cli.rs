@@ -119,6 +119,9 @@ pub enum Command {
 pub enum BenchCommand {
     /// Physics throughput per task and thread count, random actions.
     Sim(BenchSimArgs),
+    /// The scripted push timed in zerobot and written out for MuJoCo: the scene as MJCF and
+    /// the palm's motion, which `scripts/mujoco_bench.sh` replays in MuJoCo side by side.
+    Mujoco(crate::commands::bench::BenchMujocoArgs),
 }
 
 pub fn run(cli: Cli) -> ExitCode {
@@ -153,6 +156,9 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Bench {
             what: BenchCommand::Sim(args),
         } => crate::commands::bench::bench_sim(&args),
+        Command::Bench {
+            what: BenchCommand::Mujoco(args),
+        } => crate::commands::bench::bench_mujoco(&args),
         Command::Render(args) => crate::commands::render::render(&args),
         Command::Train(args) => crate::commands::train::train(&args),
         Command::Eval(args) => crate::commands::train::eval(&args),

@@ -316,43 +316,13 @@ impl Env {
     /// One control step with a finite action (the vector env checks that). Does not reset.
     pub fn step(&mut self, context: &EnvContext, action: &Action) -> StepOutcome {
         let scene = &context.scene;
-        let sim = &scene.config.sim;
-        let limits = &scene.config.train.action_space;
         let gripper = &scene.gripper;
         let palm_handle = self.world.gripper.palm;
-        let world_from_palm = self
-            .world
-            .physics
-            .bodies
-            .get(palm_handle)
-            .map_or(Pose::IDENTITY, |b| *b.position());
-        let world_from_tcp = world_from_palm * gripper.palm_from_tcp;
-        let translation = clamp_norm(
-            Vector::from_array(action.translation),
-            limits.max_step_translation as f32,
-        );
-        let rotation = rotation_from_rotvec(clamp_norm(
-            Vector::from_array(action.rotation),
-            limits.max_step_rotation as f32,
-        ));
-        let target_tcp = Pose::from_parts(
-            world_from_tcp.translation + translation,
-            (rotation * world_from_tcp.rotation).normalize(),
-        );
-        let tcp_from_palm = gripper.palm_from_tcp.inverse();
         self.episode.command.closed = action.close;
-        let substeps = sim.substeps.max(1);
-        let dt = sim.physics_dt as f32;
-        for k in 1..=substeps {
-            let alpha = k as f32 / substeps as f32;
-            let tcp = Pose::from_parts(
-                world_from_tcp
-                    .translation
-                    .lerp(target_tcp.translation, alpha),
-                world_from_tcp.rotation.slerp(target_tcp.rotation, alpha),
-            );
+        let dt = scene.config.sim.physics_dt as f32;
+        for world_from_palm in self.palm_path(context, action) {
             if let Some(palm) = self.world.physics.bodies.get_mut(palm_handle) {
-                palm.set_next_kinematic_position(tcp * tcp_from_palm);
+                palm.set_next_kinematic_position(world_from_palm);
             }
             gripper.advance_fingers(
                 &mut self.world.physics,
@@ -375,6 +345,50 @@ impl Env {
             self.episode.tracking_error = p.noise.draw(&mut self.episode.tracker);
         }
         self.outcome(context)
+    }
+
+    /// Where the palm is put at each physics step of `action` (its kinematic targets): the tool
+    /// centre point moved by the action's clamped delta, linearly in position and by slerp in
+    /// rotation, over the control step's substeps.
+    pub fn palm_path(
+        &self,
+        context: &EnvContext,
+        action: &Action,
+    ) -> impl Iterator<Item = Pose> + use<> {
+        let scene = &context.scene;
+        let limits = &scene.config.train.action_space;
+        let gripper = &scene.gripper;
+        let world_from_palm = self
+            .world
+            .physics
+            .bodies
+            .get(self.world.gripper.palm)
+            .map_or(Pose::IDENTITY, |b| *b.position());
+        let world_from_tcp = world_from_palm * gripper.palm_from_tcp;
+        let translation = clamp_norm(
+            Vector::from_array(action.translation),
+            limits.max_step_translation as f32,
+        );
+        let rotation = rotation_from_rotvec(clamp_norm(
+            Vector::from_array(action.rotation),
+            limits.max_step_rotation as f32,
+        ));
+        let target_tcp = Pose::from_parts(
+            world_from_tcp.translation + translation,
+            (rotation * world_from_tcp.rotation).normalize(),
+        );
+        let tcp_from_palm = gripper.palm_from_tcp.inverse();
+        let substeps = scene.config.sim.substeps.max(1);
+        (1..=substeps).map(move |k| {
+            let alpha = k as f32 / substeps as f32;
+            let tcp = Pose::from_parts(
+                world_from_tcp
+                    .translation
+                    .lerp(target_tcp.translation, alpha),
+                world_from_tcp.rotation.slerp(target_tcp.rotation, alpha),
+            );
+            tcp * tcp_from_palm
+        })
     }
 
     /// [`FINAL_SETTLE_S`] of physics with the palm held where it is and the fingers as

@@ -25,11 +25,11 @@ pub const GRIPPER_GROUP: Group = Group::GROUP_1;
 
 /// Stiffness (N/m) and damping (N·s/m) of the finger position motors: force-based, so that the
 /// cap at `grip_force` is a force in newtons. 5 mm of error already saturates 70 N.
-const FINGER_STIFFNESS: f32 = 2.0e4;
-const FINGER_DAMPING: f32 = 50.0;
+pub const FINGER_STIFFNESS: f32 = 2.0e4;
+pub const FINGER_DAMPING: f32 = 50.0;
 /// How far past the closed limit the closing target goes: the motor keeps squeezing (at the force
 /// cap) on an object instead of reaching its target and relaxing.
-const SQUEEZE_OVERSHOOT: f32 = 0.01;
+pub const SQUEEZE_OVERSHOOT: f32 = 0.01;
 /// The fingers' simulated mass, at least: a real finger's 20 g sit behind a stiff gearbox (its
 /// reflected inertia is far larger), and rapier's soft contacts scale with the bodies' masses: at
 /// 20 g a 70 N squeeze pushes a finger 1 cm into the object, at 200 g about 1 mm.
@@ -306,15 +306,20 @@ impl GripperModel {
         command: &mut GripperCommand,
         dt: f32,
     ) {
+        command.finger_target = self.next_finger_target(command, dt);
+        self.set_finger_target(world, handles, command.finger_target);
+    }
+
+    /// The finger motors' target one physics step of `dt` after `command`'s: towards open, or
+    /// past closed (it keeps squeezing), at the joints' velocity limit.
+    pub fn next_finger_target(&self, command: &GripperCommand, dt: f32) -> f32 {
         let goal = if command.closed {
             self.closed_value() - SQUEEZE_OVERSHOOT
         } else {
             self.open_value()
         };
         let max_move = self.fingers[0].max_speed.min(self.fingers[1].max_speed) * dt;
-        let delta = (goal - command.finger_target).clamp(-max_move, max_move);
-        command.finger_target += delta;
-        self.set_finger_target(world, handles, command.finger_target);
+        command.finger_target + (goal - command.finger_target).clamp(-max_move, max_move)
     }
 
     fn set_finger_target(&self, world: &mut PhysicsWorld, handles: &GripperHandles, q: f32) {

@@ -29,6 +29,7 @@ pub mod gripper;
 pub mod learn;
 pub mod math;
 pub mod memory;
+pub mod mjcf;
 pub mod onnx;
 pub mod render;
 pub mod reward;

@@ -1,5 +1,6 @@
 //! `zerobot bench sim`: simulation throughput per task and thread count (random actions, the
-//! runtime's `bench_sim`).
+//! runtime's `bench_sim`); `zerobot bench mujoco`: the scripted push timed and written out for a
+//! side-by-side run in MuJoCo.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -127,4 +128,109 @@ pub fn bench_sim(args: &BenchSimArgs) -> ExitCode {
         eprintln!("{failed} of {} task(s) could not be benched", tasks.len());
         ExitCode::FAILURE
     }
+}
+
+#[derive(Debug, clap::Args)]
+pub struct BenchMujocoArgs {
+    /// The task file.
+    pub task: PathBuf,
+    /// The plan variant to simulate.
+    #[arg(long, default_value = "zerobot")]
+    pub variant: String,
+    #[arg(long, default_value_t = 256, value_parser = crate::commands::envs_flag)]
+    pub envs: usize,
+    /// Control steps of the scripted push.
+    #[arg(long, default_value_t = 40)]
+    pub steps: usize,
+    #[arg(long, default_value_t = 2, value_parser = crate::commands::threads_flag)]
+    pub threads: usize,
+    /// Where `scene.xml` and `motion.json` go. Default: runs/mujoco/<task>.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    #[command(flatten)]
+    pub path_flags: PathFlags,
+}
+
+/// `zerobot bench mujoco`: the scripted push in zerobot, timed; the scene's MJCF and env 0's
+/// motion written for MuJoCo to replay (`scripts/mujoco_side_by_side.py`).
+pub fn bench_mujoco(args: &BenchMujocoArgs) -> ExitCode {
+    let Ok(prepared) = prepare(&args.task, None, &args.variant, &args.path_flags) else {
+        return ExitCode::FAILURE;
+    };
+    if crate::commands::check_memory(
+        &prepared.config,
+        args.envs,
+        zerobot_runtime::memory::Workload::Simulate,
+        crate::commands::EnvsFrom::Flag("--envs"),
+    )
+    .is_err()
+    {
+        return ExitCode::from(2);
+    }
+    let task_name = prepared.plan.task.name.clone();
+    let out = args
+        .output
+        .clone()
+        .unwrap_or_else(|| Path::new("runs").join("mujoco").join(&task_name));
+    let fail = |message: String| {
+        eprintln!("error: {}: {message}", args.task.display());
+        ExitCode::FAILURE
+    };
+    let name = format!("{task_name} ({})", args.variant);
+    let notes = match crate::commands::export::write_mjcf(
+        &prepared.config,
+        &name,
+        &out.join("scene.xml"),
+    ) {
+        Ok(notes) => notes,
+        Err(message) => return fail(message),
+    };
+    for note in notes {
+        eprintln!("note: {note}");
+    }
+    let recording = match zerobot_runtime::bench::bench_push(
+        &prepared.config,
+        args.envs,
+        args.threads,
+        args.steps,
+    ) {
+        Ok(r) => r,
+        Err(e) => return fail(e.to_string()),
+    };
+    if !recording.pushed {
+        return fail(
+            "the scripted policy found no push for this task (its goal is not a horizontal \
+             displacement, or every placement collided): nothing contact-rich to compare"
+                .to_owned(),
+        );
+    }
+    let json = serde_json::to_string(&recording).unwrap_or_default() + "\n";
+    if let Err(e) =
+        zerobot_runtime::learn::train::write_atomic(&out.join("motion.json"), json.as_bytes())
+    {
+        return fail(e.to_string());
+    }
+    let moved = {
+        let (a, b) = (
+            recording.object_start.position,
+            recording.object_end.position,
+        );
+        ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
+    };
+    println!(
+        "zerobot  {task_name}: {} envs × {} control steps ({} physics steps each), {} threads: {:.0} physics steps/s; object pushed {:.1} mm (envs agree within {:.2} mm)",
+        recording.envs,
+        recording.control_steps,
+        recording.motion.len(),
+        recording.threads,
+        recording.physics_steps_per_s,
+        moved * 1e3,
+        recording.end_spread_m * 1e3
+    );
+    println!(
+        "wrote {} and {}",
+        out.join("scene.xml").display(),
+        out.join("motion.json").display()
+    );
+    ExitCode::SUCCESS
 }

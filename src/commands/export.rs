@@ -25,12 +25,83 @@ use crate::commands::train::{read_run, run_env_config};
 pub const MANIFEST_FORMAT: u32 = 1;
 
 #[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct ExportArgs {
-    /// A run directory written by `zerobot train`.
-    pub run_dir: PathBuf,
+    #[command(subcommand)]
+    pub what: Option<ExportCommand>,
+    /// A run directory written by `zerobot train` (its policy is exported).
+    #[arg(required = true)]
+    pub run_dir: Option<PathBuf>,
     /// The directory to write (it must not exist, or be empty).
+    #[arg(short, long, required = true)]
+    pub output: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Subcommand)]
+pub enum ExportCommand {
+    /// A task's compiled scene as MJCF, for MuJoCo: the object's convex pieces with the plan's
+    /// mass and friction, the background, the gripper with its joints, limits and drives, the
+    /// same time step and solver iterations (docs/benchmarks.md).
+    Mjcf(ExportMjcfArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ExportMjcfArgs {
+    /// The task file.
+    pub task: PathBuf,
+    /// The plan variant whose scene to export.
+    #[arg(long, default_value = "zerobot")]
+    pub variant: String,
+    /// The MJCF file to write.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Where the plan and its assets are built. Default: build/<task name>.
+    #[arg(long)]
+    pub build_dir: Option<PathBuf>,
+    #[command(flatten)]
+    pub path_flags: crate::cli::PathFlags,
+}
+
+/// Writes the MJCF of `config`'s scene to `output`; returns what the export approximates.
+pub fn write_mjcf(
+    config: &zerobot_runtime::EnvConfig,
+    name: &str,
+    output: &Path,
+) -> Result<Vec<String>, String> {
+    let context = zerobot_runtime::env::EnvContext::new(config).map_err(|e| e.to_string())?;
+    let (xml, notes) =
+        zerobot_runtime::mjcf::scene_mjcf(&context.scene, name).map_err(|e| e.to_string())?;
+    if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    write_atomic(output, xml.as_bytes()).map_err(|e| e.to_string())?;
+    Ok(notes)
+}
+
+fn export_mjcf(args: &ExportMjcfArgs) -> ExitCode {
+    let Ok(prepared) = crate::commands::prepare(
+        &args.task,
+        args.build_dir.as_deref(),
+        &args.variant,
+        &args.path_flags,
+    ) else {
+        return ExitCode::FAILURE;
+    };
+    let name = format!("{} ({})", prepared.plan.task.name, args.variant);
+    match write_mjcf(&prepared.config, &name, &args.output) {
+        Ok(notes) => {
+            for note in notes {
+                eprintln!("note: {note}");
+            }
+            println!("exported the scene of {name} → {}", args.output.display());
+            ExitCode::SUCCESS
+        }
+        Err(message) => {
+            eprintln!("error: {}: {message}", args.task.display());
+            ExitCode::FAILURE
+        }
+    }
 }
 
 #[derive(Debug, Serialize)]
@@ -158,12 +229,19 @@ fn pose_entry(pose: &zerobot_runtime::Pose) -> PoseEntry {
 }
 
 pub fn export(args: &ExportArgs) -> ExitCode {
-    match export_run(&args.run_dir, &args.output) {
+    if let Some(ExportCommand::Mjcf(mjcf)) = &args.what {
+        return export_mjcf(mjcf);
+    }
+    let (Some(run_dir), Some(output)) = (&args.run_dir, &args.output) else {
+        eprintln!("error: give a run directory and -o DIR, or `zerobot export mjcf TASK -o FILE`");
+        return ExitCode::from(2);
+    };
+    match export_run(run_dir, output) {
         Ok(files) => {
             println!(
                 "exported {} → {} ({})",
-                args.run_dir.display(),
-                args.output.display(),
+                run_dir.display(),
+                output.display(),
                 files.join(", ")
             );
             ExitCode::SUCCESS
