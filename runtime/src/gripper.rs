@@ -19,6 +19,7 @@ use zerobot_plan::GripperConfig;
 
 use crate::error::BuildError;
 use crate::urdf::{self, MeshUse, UrdfSource};
+use crate::world::collider_mass_properties;
 
 /// Collision group of the gripper's own bodies; they never collide with each other.
 pub const GRIPPER_GROUP: Group = Group::GROUP_1;
@@ -45,6 +46,8 @@ pub struct FingerModel {
     pub limits: [f32; 2],
     pub shapes: Vec<(Pose, SharedShape)>,
     pub mass: f32,
+    /// Each shape's mass properties (its share of `mass`), computed once.
+    pub properties: Vec<MassProperties>,
     pub max_speed: f32,
 }
 
@@ -52,6 +55,8 @@ pub struct FingerModel {
 #[derive(Debug, Clone)]
 pub struct GripperModel {
     pub palm_shapes: Vec<(Pose, SharedShape)>,
+    /// Each palm shape's mass properties (unit density: the palm is kinematic), computed once.
+    pub palm_properties: Vec<MassProperties>,
     /// `[left, right]`.
     pub fingers: [FingerModel; 2],
     /// The tool centre point in the palm frame: rotations of an action turn about it.
@@ -133,6 +138,12 @@ impl GripperModel {
                 )));
             }
             let speed = joint.limit.velocity as f32;
+            let mass = (link.inertial.mass.value as f32).max(MIN_FINGER_MASS);
+            let piece_mass = mass / shapes.len() as f32;
+            let properties = shapes
+                .iter()
+                .map(|(_, s)| collider_mass_properties(s, Some(piece_mass)))
+                .collect();
             fingers.push(FingerModel {
                 palm_from_joint: urdf::pose_from_origin(&joint.origin),
                 axis: urdf::vector_from(&joint.axis.xyz)
@@ -140,7 +151,8 @@ impl GripperModel {
                     .unwrap_or(Vector::Y),
                 limits: [lower, upper],
                 shapes,
-                mass: (link.inertial.mass.value as f32).max(MIN_FINGER_MASS),
+                mass,
+                properties,
                 max_speed: if speed.is_finite() && speed > 0.0 {
                     speed
                 } else {
@@ -163,8 +175,13 @@ impl GripperModel {
         let [left, right]: [FingerModel; 2] = fingers
             .try_into()
             .map_err(|_| structure("lost a finger".into()))?;
+        let palm_properties = palm_shapes
+            .iter()
+            .map(|(_, s)| collider_mass_properties(s, None))
+            .collect();
         Ok(GripperModel {
             palm_shapes,
+            palm_properties,
             fingers: [left, right],
             palm_from_tcp,
             grip_force,
@@ -224,9 +241,11 @@ impl GripperModel {
     ) -> GripperHandles {
         let palm =
             world.insert_body(RigidBodyBuilder::kinematic_position_based().pose(world_from_palm));
-        for (palm_from_shape, shape) in &self.palm_shapes {
+        for ((palm_from_shape, shape), props) in self.palm_shapes.iter().zip(&self.palm_properties)
+        {
             world.insert_collider(
                 ColliderBuilder::new(shape.clone())
+                    .mass_properties(*props)
                     .position(*palm_from_shape)
                     .friction(self.friction)
                     .collision_groups(Self::groups()),
@@ -242,12 +261,11 @@ impl GripperModel {
                     // A finger asleep under a motor whose target moves would never wake.
                     .can_sleep(false),
             );
-            let piece_mass = model.mass / model.shapes.len() as f32;
-            for (finger_from_shape, shape) in &model.shapes {
+            for ((finger_from_shape, shape), props) in model.shapes.iter().zip(&model.properties) {
                 world.insert_collider(
                     ColliderBuilder::new(shape.clone())
                         .position(*finger_from_shape)
-                        .mass(piece_mass)
+                        .mass_properties(*props)
                         .friction(self.friction)
                         .collision_groups(Self::groups()),
                     Some(body),

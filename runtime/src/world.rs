@@ -76,8 +76,42 @@ impl EnvConfig {
 pub struct ObjectModel {
     /// Convex pieces in the object frame, each with its share of the mass (by volume).
     pub pieces: Vec<(SharedShape, f32)>,
+    /// Each piece's mass properties, computed once per scene (see [`collider_mass_properties`]).
+    pub piece_properties: Vec<MassProperties>,
     pub friction: f32,
     pub restitution: f32,
+}
+
+impl ObjectModel {
+    pub fn new(pieces: Vec<(SharedShape, f32)>, friction: f32, restitution: f32) -> ObjectModel {
+        let piece_properties = pieces
+            .iter()
+            .map(|(shape, mass)| collider_mass_properties(shape, Some(*mass)))
+            .collect();
+        ObjectModel {
+            pieces,
+            piece_properties,
+            friction,
+            restitution,
+        }
+    }
+}
+
+/// A collider's mass properties exactly as rapier computes them when the collider is inserted
+/// (`Some(mass)`: `ColliderBuilder::mass`, unit density rescaled to the mass; `None`: the default
+/// unit density), to hand over with `ColliderBuilder::mass_properties`. Computed once per scene:
+/// rapier would integrate the convex piece's triangles again at every world build, that is at
+/// every episode's reset (13 % of a contact-rich benchmark run, docs/benchmarks.md).
+pub fn collider_mass_properties(shape: &SharedShape, mass: Option<f32>) -> MassProperties {
+    match mass {
+        None => shape.mass_properties(1.0),
+        Some(mass) if mass != 0.0 => {
+            let mut props = shape.mass_properties(1.0);
+            props.set_mass(mass, true);
+            props
+        }
+        Some(_) => MassProperties::default(),
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -187,16 +221,16 @@ impl Scene {
             if sim.articulation.is_none() {
                 let hulls_path =
                     (!assets.hulls.is_empty()).then(|| config.plan_dir.join(&assets.hulls));
-                object = Some(ObjectModel {
-                    pieces: object_pieces(
+                object = Some(ObjectModel::new(
+                    object_pieces(
                         &object_surface,
                         &mesh_path,
                         hulls_path.as_deref(),
                         object_body.mass as f32,
                     )?,
-                    friction: object_body.friction as f32,
-                    restitution: object_body.restitution as f32,
-                });
+                    object_body.friction as f32,
+                    object_body.restitution as f32,
+                ));
             }
         } else if sim.articulation.is_none() {
             return Err(BuildError::MissingObjectAssets);
@@ -268,6 +302,12 @@ impl Scene {
         // mush: the fingers sank 3 cm into the can and squeezed it out. 120 Hz (with the
         // fingers' reflected mass, see `gripper::MIN_FINGER_MASS`) leaves ~1 mm.
         integration.contact_softness.natural_frequency = 120.0;
+        // rapier 0.36 sweeps every fast dynamic body (CCD) whether or not it asked for it; a
+        // fingertip moving with the palm is "fast" against its thinnest extent, and each sweep
+        // recomputes each convex piece's centroid from its triangles. Turning CCD off
+        // (`max_ccd_substeps = 0`) steps 27 % faster and leaves a scripted push bit-identical,
+        // but changes training from the first iteration: kept on until that is measured
+        // (docs/benchmarks.md).
         Ok(Arc::new(Scene {
             config: config.clone(),
             object,
@@ -388,10 +428,10 @@ impl World {
         }
         let object = scene.object.as_ref().map(|model| {
             let body = physics.insert_body(RigidBodyBuilder::dynamic().pose(world_from_object));
-            for (shape, mass) in &model.pieces {
+            for ((shape, _), props) in model.pieces.iter().zip(&model.piece_properties) {
                 let handle = physics.insert_collider(
                     ColliderBuilder::new(shape.clone())
-                        .mass(*mass)
+                        .mass_properties(*props)
                         .friction(model.friction)
                         .restitution(model.restitution),
                     Some(body),
@@ -473,11 +513,7 @@ mod tests {
     use super::*;
 
     fn cube_object(half: f32) -> ObjectModel {
-        ObjectModel {
-            pieces: vec![(SharedShape::cuboid(half, half, half), 1.0)],
-            friction: 0.5,
-            restitution: 0.0,
-        }
+        ObjectModel::new(vec![(SharedShape::cuboid(half, half, half), 1.0)], 0.5, 0.0)
     }
 
     /// A table top at z = 0 (a 2 cm slab) and a wall whose face is at x = 0.2.
