@@ -4,16 +4,19 @@
 # NEW_STOPPING give each binary's flag, empty for a binary without --stopping), and compares, run
 # for run, the iteration at which training stopped and every column of metrics.csv that is not a
 # clock reading (wall_s, rollout_s, update_s). A refactor that keeps the learning must print
-# "same" for every seed. The iteration counts do not depend on the machine's load, so this may
+# "same" for every seed. Each run stops at the threshold or after MAX_ITERATIONS (default 100;
+# the time limit is lifted), so what is compared does not depend on the machine's load: this may
 # share the machine (the times would not).
 #
 #   scripts/same_learning.sh OLD_BIN NEW_BIN [TASK.yaml]
-#   SEEDS="0 1 2 3 4" OUT=runs/same_learning NEW_STOPPING=greedy-window scripts/same_learning.sh ...
+#   SEEDS="0 1 2 3 4" MAX_ITERATIONS=100 OUT=runs/same_learning NEW_STOPPING=greedy-window \
+#     scripts/same_learning.sh ...
 set -euo pipefail
 cd "$(dirname "$0")/.."
 old=$1 new=$2 task=${3:-tasks/slide_bowl.yaml}
 seeds=${SEEDS:-"0 1 2 3 4"}
 out=${OUT:-runs/same_learning}
+cap=${MAX_ITERATIONS:-100}
 name=$(basename "$task" .yaml)
 mkdir -p "$out"
 train() { # bin tag seed stopping-flag...
@@ -21,7 +24,8 @@ train() { # bin tag seed stopping-flag...
   local run="$out/$tag-$name-s$seed"
   [ -f "$run/done" ] && return 0
   rm -rf "$run"
-  "$bin" train "$task" --seed "$seed" --eval-episodes 0 -q -o "$run" "$@" > "$run.log" 2>&1
+  "$bin" train "$task" --seed "$seed" --eval-episodes 0 --max-iterations "$cap" \
+    --time-limit 100000 -q -o "$run" "$@" > "$run.log" 2>&1
   touch "$run/done"
 }
 status=0

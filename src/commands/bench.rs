@@ -31,6 +31,17 @@ pub struct BenchSimArgs {
     pub path_flags: PathFlags,
 }
 
+/// Whether `envs` envs of `config` fit in memory (the check says why not, on stderr).
+fn simulation_fits(config: &zerobot_runtime::EnvConfig, envs: usize) -> bool {
+    crate::commands::check_memory(
+        config,
+        envs,
+        zerobot_runtime::memory::Workload::Simulate,
+        crate::commands::EnvsFrom::Flag("--envs"),
+    )
+    .is_ok()
+}
+
 /// `tasks/*.yaml`, sorted.
 fn default_tasks() -> Result<Vec<PathBuf>, String> {
     let dir = Path::new("tasks");
@@ -82,14 +93,7 @@ pub fn bench_sim(args: &BenchSimArgs) -> ExitCode {
             || prepared.plan.task.name.clone(),
             |s| s.to_string_lossy().into_owned(),
         );
-        if crate::commands::check_memory(
-            &prepared.config,
-            args.envs,
-            zerobot_runtime::memory::Workload::Simulate,
-            crate::commands::EnvsFrom::Flag("--envs"),
-        )
-        .is_err()
-        {
+        if !simulation_fits(&prepared.config, args.envs) {
             return ExitCode::from(2);
         }
         for &threads in &args.threads {
@@ -157,14 +161,7 @@ pub fn bench_mujoco(args: &BenchMujocoArgs) -> ExitCode {
     let Ok(prepared) = prepare(&args.task, None, &args.variant, &args.path_flags) else {
         return ExitCode::FAILURE;
     };
-    if crate::commands::check_memory(
-        &prepared.config,
-        args.envs,
-        zerobot_runtime::memory::Workload::Simulate,
-        crate::commands::EnvsFrom::Flag("--envs"),
-    )
-    .is_err()
-    {
+    if !simulation_fits(&prepared.config, args.envs) {
         return ExitCode::from(2);
     }
     let task_name = prepared.plan.task.name.clone();

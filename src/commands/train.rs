@@ -397,7 +397,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         Err(e) => return fail(e),
     };
     println!(
-        "{}: {} after {} iterations, {} env steps, {:.1} s ({} success rate {:.1}%, threshold {:.0}%)",
+        "{}: {} after {} iterations, {} env steps, {:.1} s ({}; threshold {:.0}%)",
         plan.task.name,
         if outcome.reached_threshold {
             "reached the success threshold"
@@ -407,8 +407,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         outcome.iterations,
         outcome.env_steps,
         outcome.wall_s,
-        outcome.stopping.name(),
-        outcome.success_rate * 100.0,
+        outcome_rates(&outcome),
         config.train.success_threshold * 100.0
     );
     if args.eval_episodes > 0 {
@@ -465,6 +464,35 @@ struct TrainingRecord {
     stopping_success_rate: f64,
     iterations: u64,
     wall_s: f64,
+}
+
+/// What the stopping rule last read, in words: the greedy window's rate, and the last
+/// confirmation's or checkpoint evaluation's.
+fn outcome_rates(outcome: &zerobot_runtime::learn::train::TrainOutcome) -> String {
+    let percent = |r: f64| format!("{:.1}%", r * 100.0);
+    let window = outcome
+        .window_success_rate
+        .map_or("no evaluation yet".to_owned(), |r| {
+            format!("greedy window {}", percent(r))
+        });
+    match outcome.stopping {
+        Stopping::GreedyWindow => window,
+        Stopping::Confirmed { .. } => {
+            match (outcome.stop.confirmed, outcome.stop.confirmed_episodes) {
+                (Some(rate), Some(episodes)) => format!(
+                    "{window}, last confirmation {} of {episodes} episodes judged at their end",
+                    percent(rate)
+                ),
+                _ => format!("{window}, no confirmation (the window never passed)"),
+            }
+        }
+        Stopping::CheckpointEval { .. } => outcome
+            .stop
+            .checkpoint_eval
+            .map_or("no checkpoint evaluation yet".to_owned(), |r| {
+                format!("last checkpoint evaluation {}", percent(r))
+            }),
+    }
 }
 
 /// The stopping rule in words, for the log.

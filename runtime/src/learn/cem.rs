@@ -31,7 +31,7 @@ use crate::env::Action;
 use crate::error::{BuildError, EnvError};
 use crate::learn::episodes::{EpisodeObserver, Learner, Unobserved};
 use crate::learn::eval::{EVAL_SEED_BASE, EvalHooks, EvalResult, eval_seeds, result_of};
-use crate::learn::run_loop::{Iterate, StopRecord, run_loop};
+use crate::learn::run_loop::{Iterate, StopRecord, fresh_learner, run_loop};
 use crate::learn::train::{
     EVAL_WINDOW, IterationMetrics, ProgressDetail, SUCCESS_WINDOW, TrainError, TrainOptions,
     TrainOutcome, checkpoint_dir, io, push_outcomes, success_share, write_atomic,
@@ -381,12 +381,8 @@ impl Iterate for CemTrainer {
         rounds: usize,
         seed: u64,
     ) -> Result<EvalResult, TrainError> {
-        let judge =
-            crate::transfer::Judge::at_end(crate::learn::episodes::episode_horizon(&self.config));
-        let context = crate::env::EnvContext::new(&self.config)?.with_judge(judge);
-        let envs = envs.unwrap_or(self.learner.num_envs()).max(1);
-        let threads = self.learner.vec_env.threads();
-        let mut learner = Learner::with_context(&self.config, context, envs, threads)?;
+        let envs = envs.unwrap_or(self.learner.num_envs());
+        let mut learner = fresh_learner(&self.config, envs, self.learner.vec_env.threads())?;
         Ok(evaluate_sequence(
             &mut learner,
             &self.state.mean,

@@ -90,6 +90,18 @@ pub(crate) trait Iterate {
 /// evaluation's (seed 0) and the checkpoint evaluations'.
 pub const CONFIRM_SEED: u64 = 0xC0_0000;
 
+/// The learner of a fresh evaluation of `config`'s variant: `envs` envs of their own, success
+/// judged at the episode's end (as the final evaluation judges), on `threads` threads.
+pub(crate) fn fresh_learner(
+    config: &EnvConfig,
+    envs: usize,
+    threads: Option<usize>,
+) -> Result<crate::learn::episodes::Learner, crate::error::BuildError> {
+    let judge = crate::transfer::Judge::at_end(crate::learn::episodes::episode_horizon(config));
+    let context = crate::env::EnvContext::new(config)?.with_judge(judge);
+    crate::learn::episodes::Learner::with_context(config, context, envs.max(1), threads)
+}
+
 /// The rounds of `envs` envs that make at least `episodes` episodes.
 pub fn rounds_for(episodes: usize, envs: usize) -> usize {
     episodes.max(1).div_ceil(envs.max(1))
@@ -203,6 +215,8 @@ pub(crate) fn run_loop(
         success_rate: stopping_rate(trainer, stopping, threshold).unwrap_or(0.0),
         reached_threshold: reached,
         stopping,
+        window_success_rate: trainer.window().map(|(r, _)| r),
+        stop: trainer.stop_record(),
     })
 }
 

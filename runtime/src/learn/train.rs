@@ -384,6 +384,9 @@ pub struct TrainOutcome {
     pub success_rate: f64,
     pub reached_threshold: bool,
     pub stopping: Stopping,
+    /// The greedy window's last rate, and what the rule's evaluations found.
+    pub window_success_rate: Option<f64>,
+    pub stop: StopRecord,
 }
 
 fn check_supported(config: &EnvConfig, variant: &str) -> Result<(), TrainError> {
@@ -656,12 +659,9 @@ impl Trainer {
         rounds: usize,
         seed: u64,
     ) -> Result<crate::learn::eval::EvalResult, TrainError> {
-        let judge =
-            crate::transfer::Judge::at_end(crate::learn::episodes::episode_horizon(&self.config));
-        let context = crate::env::EnvContext::new(&self.config)?.with_judge(judge);
+        let envs = envs.unwrap_or(self.learner.num_envs());
         let threads = self.learner.vec_env.threads();
-        let envs = envs.unwrap_or(self.learner.num_envs()).max(1);
-        let mut learner = Learner::with_context(&self.config, context, envs, threads)?;
+        let mut learner = crate::learn::run_loop::fresh_learner(&self.config, envs, threads)?;
         let model = self.model.valid();
         Ok(crate::learn::eval::evaluate(
             &mut learner,
