@@ -2,6 +2,8 @@
 //! and runs this test explicitly (`cargo test --test slurm -- --ignored`); without a Slurm it
 //! cannot run, so the plain test command leaves it out.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -121,38 +123,9 @@ fn a_sweep_runs_as_a_slurm_job_array_and_a_cancelled_task_is_resubmitted() {
         .map(|l| serde_json::from_str(l).expect("a JSON object per line"))
         .collect();
     assert_eq!(rows.len(), 4);
-    let mut keys: Vec<&str> = rows[0]
-        .as_object()
-        .expect("object")
-        .keys()
-        .map(String::as_str)
-        .collect();
-    keys.sort_unstable();
-    assert_eq!(
-        keys,
-        [
-            "curve",
-            "env_steps",
-            "format",
-            "git_revision",
-            "group",
-            "iterations",
-            "mesh_time_s",
-            "plan_hash",
-            "reached",
-            "run_dir",
-            "seed",
-            "self_eval",
-            "sweep",
-            "task",
-            "task_file",
-            "time_limit_s",
-            "time_to_threshold_s",
-            "train_wall_s",
-            "transfer_eval",
-            "variant",
-        ]
-    );
+    for row in &rows {
+        assert_eq!(common::sorted_keys(row), common::SWEEP_RECORD_KEYS, "{row}");
+    }
     for row in &rows {
         assert_eq!(row["self_eval"]["episodes"], 2, "{row}");
         assert_eq!(row["transfer_eval"]["episodes"], 2, "{row}");

@@ -2,6 +2,8 @@
 //! training per run): the results file's schema, a rerun that redoes nothing, a killed sweep that
 //! resumes only its unfinished run, and the report of what finished.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -128,6 +130,7 @@ fn a_sweep_runs_resumes_after_a_kill_and_reports() {
     let rows = results(&out);
     assert_eq!(rows.len(), 2);
     for (seed, row) in rows.iter().enumerate() {
+        assert_eq!(common::sorted_keys(row), common::SWEEP_RECORD_KEYS, "{row}");
         assert_eq!(row["format"], 1);
         assert_eq!(row["sweep"], "tiny");
         assert_eq!(row["group"], "default");

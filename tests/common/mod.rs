@@ -7,6 +7,45 @@ use std::process::{Command, Output};
 
 pub const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
+/// The keys of one `results.jsonl` record, sorted: the local sweep test and the Slurm test both
+/// check their records against this one list, so a format change fails the plain test command
+/// (and is seen before the Slurm test, which only CI runs).
+pub const SWEEP_RECORD_KEYS: &[&str] = &[
+    "curve",
+    "env_steps",
+    "format",
+    "git_revision",
+    "group",
+    "iterations",
+    "mesh_time_s",
+    "plan_hash",
+    "reached",
+    "run_dir",
+    "seed",
+    "self_eval",
+    "stopping",
+    "sweep",
+    "task",
+    "task_file",
+    "time_limit_s",
+    "time_to_threshold_s",
+    "train_wall_s",
+    "transfer_eval",
+    "variant",
+];
+
+/// The sorted keys of a JSON object.
+pub fn sorted_keys(value: &serde_json::Value) -> Vec<&str> {
+    let mut keys: Vec<&str> = value
+        .as_object()
+        .expect("a JSON object")
+        .keys()
+        .map(String::as_str)
+        .collect();
+    keys.sort_unstable();
+    keys
+}
+
 /// A task file written for one test next to the library's tasks (their asset paths are relative
 /// to the task file) as `tasks/_exp_test_<name>.yaml` (ignored by git), removed when dropped.
 pub struct TaskCopy(pub PathBuf);
