@@ -6,6 +6,7 @@
 #
 #   scripts/train_sweep.sh [TASK.yaml ...]        (default: every task in tasks/)
 #   SEEDS="0 1 2 3 4" TIME_LIMIT=400 EVAL_ENVS=256 EVAL_EPISODES=10 STOPPING=confirmed \
+#     EPISODE_END=success|horizon \
 #     OUT=runs/sweep VARIANT=zerobot BIN=./target/release/zerobot scripts/train_sweep.sh
 #
 # Run it on an otherwise idle machine: the times are wall-clock. Needs a release build
@@ -26,6 +27,7 @@ for task in "${tasks[@]}"; do
   flags=(--variant "${VARIANT:-zerobot}")
   [ -n "${NO_ASSETS:-}" ] && flags+=(--no-assets)
   [ -n "${STOPPING:-}" ] && flags+=(--stopping "$STOPPING")
+  [ -n "${EPISODE_END:-}" ] && flags+=(--episode-end "$EPISODE_END")
   [ "$eval_episodes" -gt 0 ] && flags+=(--eval-envs "$eval_envs")
   for seed in $seeds; do
     run="$out/$name-s$seed"

@@ -109,6 +109,11 @@ impl VecEnv {
         &self.context
     }
 
+    /// Judges the episodes started from now on by `judge`; returns the rule it replaces.
+    pub fn set_judge(&mut self, judge: crate::transfer::Judge) -> crate::transfer::Judge {
+        std::mem::replace(&mut self.context.judge, judge)
+    }
+
     pub fn env(&self, env: usize) -> Result<&Env, EnvError> {
         self.envs.get(env).ok_or(EnvError::EnvIndex {
             env,

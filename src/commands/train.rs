@@ -688,6 +688,7 @@ pub fn evaluate_run_with(
         observer: &mut Unobserved,
         observed_rounds: 0,
         on_round: &mut on_round,
+        give_up_below: None,
     };
     let result = evaluate_learned(&mut learner, &learned, spec, &mut hooks);
     progress.finish();

@@ -30,7 +30,9 @@ use zerobot_plan::CemConfig;
 use crate::env::Action;
 use crate::error::{BuildError, EnvError};
 use crate::learn::episodes::{EpisodeObserver, Learner, Unobserved};
-use crate::learn::eval::{EVAL_SEED_BASE, EvalHooks, EvalResult, eval_seeds, result_of};
+use crate::learn::eval::{
+    EVAL_SEED_BASE, EvalHooks, EvalResult, eval_seeds, out_of_reach, result_of,
+};
 use crate::learn::run_loop::{Iterate, StopRecord, fresh_learner, run_loop};
 use crate::learn::train::{
     EVAL_WINDOW, IterationMetrics, ProgressDetail, SUCCESS_WINDOW, TrainError, TrainOptions,
@@ -316,9 +318,10 @@ impl CemTrainer {
         })
     }
 
-    /// The mean sequence open loop, one episode per env from evaluation seeds; the outcomes join
-    /// the evaluation window, whose success rate it returns. Counted in `wall_s`.
-    pub fn greedy_evaluation(&mut self) -> Result<f64, TrainError> {
+    /// The mean sequence open loop, one episode per env from evaluation seeds, judged by
+    /// `judge`; the outcomes join the evaluation window, whose success rate it returns. Counted
+    /// in `wall_s`.
+    pub fn greedy_evaluation(&mut self, judge: crate::transfer::Judge) -> Result<f64, TrainError> {
         let started = Instant::now();
         let n = self.learner.num_envs();
         let seed = 0x6EED_u64 ^ self.state.iteration;
@@ -326,7 +329,10 @@ impl CemTrainer {
             .map(|i| EVAL_SEED_BASE / 2 + seed * 4096 + i)
             .collect();
         let rows = vec![self.state.mean.as_slice(); n];
-        let outcomes = run_sequences(&mut self.learner, &seeds, &rows)?;
+        let training_judge = self.learner.vec_env.set_judge(judge);
+        let outcomes = run_sequences(&mut self.learner, &seeds, &rows);
+        self.learner.vec_env.set_judge(training_judge);
+        let outcomes = outcomes?;
         let s = &mut self.state;
         let won: Vec<bool> = outcomes.iter().map(|o| o.success).collect();
         push_outcomes(&mut s.greedy, &won, EVAL_WINDOW);
@@ -365,8 +371,8 @@ impl Iterate for CemTrainer {
         self.iterate()
     }
 
-    fn window_evaluation(&mut self) -> Result<f64, TrainError> {
-        self.greedy_evaluation()
+    fn window_evaluation(&mut self, judge: crate::transfer::Judge) -> Result<f64, TrainError> {
+        self.greedy_evaluation(judge)
     }
 
     fn window(&self) -> Option<(f64, usize)> {
@@ -380,14 +386,16 @@ impl Iterate for CemTrainer {
         envs: Option<usize>,
         rounds: usize,
         seed: u64,
+        give_up_below: Option<f64>,
     ) -> Result<EvalResult, TrainError> {
         let envs = envs.unwrap_or(self.learner.num_envs());
         let mut learner = fresh_learner(&self.config, envs, self.learner.vec_env.threads())?;
-        Ok(evaluate_sequence(
+        Ok(evaluate_sequence_observed(
             &mut learner,
             &self.state.mean,
             rounds.max(1),
             seed,
+            &mut EvalHooks::quiet(give_up_below),
         )?)
     }
 
@@ -478,12 +486,13 @@ pub fn evaluate_sequence(
     episodes: usize,
     seed: u64,
 ) -> Result<EvalResult, EnvError> {
-    let mut hooks = EvalHooks {
-        observer: &mut Unobserved,
-        observed_rounds: 0,
-        on_round: &mut |_, _| {},
-    };
-    evaluate_sequence_observed(learner, sequence, episodes, seed, &mut hooks)
+    evaluate_sequence_observed(
+        learner,
+        sequence,
+        episodes,
+        seed,
+        &mut EvalHooks::quiet(None),
+    )
 }
 
 /// [`evaluate_sequence`], watched by `hooks`.
@@ -508,6 +517,12 @@ pub fn evaluate_sequence_observed(
         total += outcomes.len();
         returns += outcomes.iter().map(|o| o.episode_return).sum::<f64>();
         (hooks.on_round)(round + 1, &result_of(successes, total, returns));
+        if hooks
+            .give_up_below
+            .is_some_and(|t| out_of_reach(successes, total, t))
+        {
+            break;
+        }
     }
     Ok(result_of(successes, total, returns))
 }

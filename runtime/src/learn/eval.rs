@@ -31,16 +31,32 @@ pub struct EvalResult {
 
 /// The Wilson score interval at 95% for `successes` of `n`.
 pub fn wilson_interval(successes: usize, n: usize) -> (f64, f64) {
+    wilson_interval_z(successes, n, 1.959_963_984_540_054)
+}
+
+/// The Wilson score interval of `successes` of `n` at `z` standard deviations.
+pub fn wilson_interval_z(successes: usize, n: usize, z: f64) -> (f64, f64) {
     if n == 0 {
         return (0.0, 1.0);
     }
-    let z = 1.959_963_984_540_054_f64;
     let n = n as f64;
     let p = successes as f64 / n;
     let denom = 1.0 + z * z / n;
     let centre = (p + z * z / (2.0 * n)) / denom;
     let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
     ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// A sequential evaluation gives up only once it has at least this many episodes.
+pub const GIVE_UP_AFTER: usize = 128;
+/// ... and the upper end of their Wilson interval at this z is below the threshold: a policy
+/// whose true rate is at the threshold is given up on at one look with probability about
+/// 0.13 % (one-sided 3 sigma), so an evaluation that would have passed is almost never cut.
+pub const GIVE_UP_Z: f64 = 3.0;
+
+/// Whether `successes` of `n` episodes put `threshold` out of reach (see [`GIVE_UP_Z`]).
+pub fn out_of_reach(successes: usize, n: usize, threshold: f64) -> bool {
+    n >= GIVE_UP_AFTER && wilson_interval_z(successes, n, GIVE_UP_Z).1 < threshold
 }
 
 /// `episodes` rounds of one episode per env of `learner`.
@@ -51,20 +67,39 @@ pub fn evaluate(
     episodes: usize,
     seed: u64,
 ) -> Result<EvalResult, EnvError> {
-    let mut hooks = EvalHooks {
-        observer: &mut Unobserved,
-        observed_rounds: 0,
-        on_round: &mut |_, _| {},
-    };
-    evaluate_observed(learner, model, observations, episodes, seed, &mut hooks)
+    evaluate_observed(
+        learner,
+        model,
+        observations,
+        episodes,
+        seed,
+        &mut EvalHooks::quiet(None),
+    )
 }
 
-/// What watches an evaluation: an observer of its first rounds (the video), and a callback after
-/// every round with the rounds done and the result so far (progress).
+/// What watches an evaluation: an observer of its first rounds (the video), a callback after
+/// every round with the rounds done and the result so far (progress), and the threshold below
+/// which it may stop early.
 pub struct EvalHooks<'a> {
     pub observer: &'a mut dyn EpisodeObserver,
     pub observed_rounds: usize,
     pub on_round: &'a mut dyn FnMut(usize, &EvalResult),
+    /// `Some(threshold)`: a sequential evaluation, which stops after the round that puts
+    /// `threshold` [`out_of_reach`] (the stopping rule's confirmation: a failing policy costs a
+    /// quarter of the episodes). `None`: every round runs (the final evaluation).
+    pub give_up_below: Option<f64>,
+}
+
+impl EvalHooks<'static> {
+    /// No observer, no progress (both zero-sized: nothing is allocated, nothing leaks).
+    pub fn quiet(give_up_below: Option<f64>) -> EvalHooks<'static> {
+        EvalHooks {
+            observer: Box::leak(Box::new(Unobserved)),
+            observed_rounds: 0,
+            on_round: Box::leak(Box::new(|_: usize, _: &EvalResult| {})),
+            give_up_below,
+        }
+    }
 }
 
 /// [`evaluate`], watched by `hooks`.
@@ -101,6 +136,12 @@ pub fn evaluate_observed(
         chosen += rollout.contacts_chosen;
         refused += rollout.contacts_refused;
         (hooks.on_round)(round + 1, &result_of(successes, total, returns));
+        if hooks
+            .give_up_below
+            .is_some_and(|t| out_of_reach(successes, total, t))
+        {
+            break;
+        }
     }
     Ok(EvalResult {
         contacts_chosen: chosen,
@@ -146,5 +187,43 @@ mod tests {
         );
         let (low, high) = wilson_interval(0, 2560);
         assert!(low == 0.0 && high < 0.002);
+    }
+
+    #[test]
+    fn a_confirmation_that_would_pass_is_almost_never_cut_and_a_poor_policy_soon_is() {
+        // 20,000 confirmations of 8 rounds of 64 episodes, each episode a success with
+        // probability p: whether the whole 512 would pass 0.8, and whether the stopping rule's
+        // give-up (at any round) cut it.
+        let confirm = |p: f64, rng: &mut SplitMix64| -> (bool, Option<usize>) {
+            let (mut successes, mut cut) = (0, None);
+            for round in 1..=8 {
+                successes += (0..64).filter(|_| rng.next_f64() < p).count();
+                if cut.is_none() && out_of_reach(successes, round * 64, 0.8) {
+                    cut = Some(round * 64);
+                }
+            }
+            (successes as f64 / 512.0 >= 0.8, cut)
+        };
+        let mut rng = SplitMix64::new(7);
+        let runs: Vec<(bool, Option<usize>)> =
+            (0..20_000).map(|_| confirm(0.8, &mut rng)).collect();
+        let would_pass: Vec<_> = runs.iter().filter(|r| r.0).collect();
+        let cut = would_pass.iter().filter(|r| r.1.is_some()).count();
+        assert!(would_pass.len() > 8_000, "{}", would_pass.len());
+        assert!(
+            (cut as f64) < 0.001 * would_pass.len() as f64,
+            "{cut} of {} passing confirmations cut",
+            would_pass.len()
+        );
+        let runs: Vec<(bool, Option<usize>)> =
+            (0..20_000).map(|_| confirm(0.6, &mut rng)).collect();
+        let episodes = runs.iter().map(|r| r.1.unwrap_or(512)).sum::<usize>() as f64 / 20_000.0;
+        assert!(runs.iter().all(|r| !r.0));
+        assert!(
+            episodes < 140.0,
+            "a 60 % policy costs {episodes} episodes on average"
+        );
+        // Never before the first 128 episodes, whatever they are.
+        assert!(!out_of_reach(0, 64, 0.8) && out_of_reach(0, 128, 0.8));
     }
 }

@@ -46,20 +46,23 @@ pub(crate) trait Iterate {
     fn progress_so_far(&self) -> (u64, f64, u64);
     /// One iteration, without the stopping rule's evaluations.
     fn iterate_once(&mut self, options: &TrainOptions) -> Result<IterationMetrics, TrainError>;
-    /// One greedy episode per training env from evaluation seeds; the outcomes join the window
-    /// of the last [`EVAL_WINDOW`](crate::learn::train::EVAL_WINDOW), whose success rate it
-    /// returns. Counted in `wall_s`.
-    fn window_evaluation(&mut self) -> Result<f64, TrainError>;
+    /// One greedy episode per training env from evaluation seeds, judged by `judge` (the rule's
+    /// [`Stopping::window_judge`]); the outcomes join the window of the last
+    /// [`EVAL_WINDOW`](crate::learn::train::EVAL_WINDOW), whose success rate it returns.
+    /// Counted in `wall_s`.
+    fn window_evaluation(&mut self, judge: crate::transfer::Judge) -> Result<f64, TrainError>;
     /// The window's success rate and its episodes; `None` before the first evaluation.
     fn window(&self) -> Option<(f64, usize)>;
     /// `rounds` greedy episodes on each of `envs` fresh envs (the training's count when `None`)
     /// from the evaluation seeds of `seed`, success judged at the episode's end (as the final
-    /// evaluation judges). Not counted in `wall_s`.
+    /// evaluation judges); with `give_up_below`, sequential: it stops after the round that puts
+    /// that rate out of reach ([`crate::learn::eval::out_of_reach`]). Not counted in `wall_s`.
     fn fresh_evaluation(
         &mut self,
         envs: Option<usize>,
         rounds: usize,
         seed: u64,
+        give_up_below: Option<f64>,
     ) -> Result<EvalResult, TrainError>;
     /// Adds `seconds` to the training's wall clock.
     fn add_wall_s(&mut self, seconds: f64);
@@ -75,6 +78,10 @@ pub(crate) trait Iterate {
     fn run_dir(&self) -> &std::path::Path;
     /// The variant it trains (its success threshold, how often to checkpoint).
     fn config(&self) -> &EnvConfig;
+    /// Control steps of an episode (where an at-the-end judgement judges).
+    fn horizon(&self) -> u32 {
+        crate::learn::episodes::episode_horizon(self.config())
+    }
     /// The success rate the rule must reach, and the iterations between checkpoints.
     fn schedule(&self) -> (f64, u64) {
         let train = &self.config().train;
@@ -140,7 +147,7 @@ fn evaluate_rule(
     let mut record = trainer.stop_record();
     match stopping {
         Stopping::GreedyWindow | Stopping::Confirmed { .. } => {
-            let rate = trainer.window_evaluation()?;
+            let rate = trainer.window_evaluation(stopping.window_judge(trainer.horizon()))?;
             m.eval_success_rate = Some(rate);
             m.stopping_episodes = trainer.window().map(|(_, n)| n);
             if let Stopping::Confirmed { episodes } = stopping
@@ -148,7 +155,8 @@ fn evaluate_rule(
             {
                 let started = Instant::now();
                 let rounds = rounds_for(episodes, trainer.num_envs());
-                let result = trainer.fresh_evaluation(None, rounds, CONFIRM_SEED + m.iteration)?;
+                let seed = CONFIRM_SEED + m.iteration;
+                let result = trainer.fresh_evaluation(None, rounds, seed, Some(threshold))?;
                 trainer.add_wall_s(started.elapsed().as_secs_f64());
                 m.confirm_success_rate = Some(result.success_rate);
                 m.stopping_episodes = Some(result.episodes);
@@ -157,7 +165,8 @@ fn evaluate_rule(
             }
         }
         Stopping::CheckpointEval { envs, episodes } => {
-            let result = trainer.fresh_evaluation(Some(envs), episodes, 0xC4EC ^ m.iteration)?;
+            let seed = 0xC4EC ^ m.iteration;
+            let result = trainer.fresh_evaluation(Some(envs), episodes, seed, None)?;
             m.eval_success_rate = Some(result.success_rate);
             m.stopping_episodes = Some(result.episodes);
             record.checkpoint_eval = Some(result.success_rate);
@@ -223,8 +232,9 @@ pub(crate) fn run_loop(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learn::eval::result_of;
+    use crate::learn::eval::{out_of_reach, result_of};
     use crate::learn::train::EVAL_WINDOW;
+    use crate::transfer::Judge;
 
     /// A trainer whose window evaluations and fresh evaluations return scripted rates: the
     /// rules' logic without physics.
@@ -238,6 +248,8 @@ mod tests {
         /// Every fresh evaluation's rate.
         fresh: f64,
         fresh_calls: Vec<(Option<usize>, usize, u64)>,
+        /// How each window evaluation was asked to judge.
+        window_judges: Vec<Judge>,
         record: StopRecord,
     }
 
@@ -251,6 +263,7 @@ mod tests {
                 window: None,
                 fresh,
                 fresh_calls: Vec::new(),
+                window_judges: Vec::new(),
                 record: StopRecord::default(),
             }
         }
@@ -269,7 +282,8 @@ mod tests {
                 ..IterationMetrics::default()
             })
         }
-        fn window_evaluation(&mut self) -> Result<f64, TrainError> {
+        fn window_evaluation(&mut self, judge: Judge) -> Result<f64, TrainError> {
+            self.window_judges.push(judge);
             let at = (self.iteration / EVAL_EVERY) as usize - 1;
             let rate = self.windows[at.min(self.windows.len() - 1)];
             self.window = Some(rate);
@@ -283,11 +297,22 @@ mod tests {
             envs: Option<usize>,
             rounds: usize,
             seed: u64,
+            give_up_below: Option<f64>,
         ) -> Result<EvalResult, TrainError> {
             self.fresh_calls.push((envs, rounds, seed));
-            let n = rounds * envs.unwrap_or(64);
-            let successes = (self.fresh * n as f64).round() as usize;
-            Ok(result_of(successes, n, 0.0))
+            // Round by round, as the evaluation runs: a sequential one stops once the threshold
+            // is out of reach.
+            let per_round = envs.unwrap_or(64);
+            let mut result = result_of(0, 0, 0.0);
+            for round in 1..=rounds {
+                let n = round * per_round;
+                let successes = (self.fresh * n as f64).round() as usize;
+                result = result_of(successes, n, 0.0);
+                if give_up_below.is_some_and(|t| out_of_reach(successes, n, t)) {
+                    break;
+                }
+            }
+            Ok(result)
         }
         fn add_wall_s(&mut self, seconds: f64) {
             self.wall_s += seconds;
@@ -318,6 +343,9 @@ mod tests {
         }
         fn schedule(&self) -> (f64, u64) {
             (0.8, 1000)
+        }
+        fn horizon(&self) -> u32 {
+            20
         }
     }
 
@@ -350,6 +378,11 @@ mod tests {
         assert!(outcome.reached_threshold);
         assert_eq!(outcome.iterations, 10, "stops at the first window pass");
         assert!(lenient.fresh_calls.is_empty());
+        assert_eq!(
+            lenient.window_judges,
+            vec![Judge::AnyStep],
+            "judged like training"
+        );
 
         let mut honest = Scripted::new(&windows, 0.625);
         let rule = Stopping::Confirmed { episodes: 512 };
@@ -362,8 +395,24 @@ mod tests {
             honest.fresh_calls,
             vec![(None, 8, CONFIRM_SEED + 10), (None, 8, CONFIRM_SEED + 30)]
         );
+        // Judged as the confirmation judges: at the end, after the settle.
+        assert!(
+            honest.window_judges.len() == 4,
+            "{:?}",
+            honest.window_judges
+        );
+        assert!(
+            honest
+                .window_judges
+                .iter()
+                .all(|j| matches!(j, Judge::AtEnd { settle: true, .. })),
+            "{:?}",
+            honest.window_judges
+        );
+        // Sequential: 80 % is out of reach of 80 successes in 128 episodes, so each
+        // confirmation stops after its second round.
         assert_eq!(honest.record.confirmed, Some(0.625));
-        assert_eq!(honest.record.confirmed_episodes, Some(512));
+        assert_eq!(honest.record.confirmed_episodes, Some(128));
         // The window's rate, not the refused confirmation's, is what the rule reads now.
         assert_eq!(outcome.success_rate, 0.75);
 
@@ -374,7 +423,7 @@ mod tests {
         assert_eq!(row10[column("stopping_rule")], "confirmed");
         assert_eq!(row10[column("eval_success_rate")], "0.8500");
         assert_eq!(row10[column("confirm_success_rate")], "0.6250");
-        assert_eq!(row10[column("stopping_episodes")], "512");
+        assert_eq!(row10[column("stopping_episodes")], "128");
         let row20 = &rows[20];
         assert_eq!(
             row20[column("confirm_success_rate")],
@@ -392,8 +441,10 @@ mod tests {
         let outcome = run_loop(&mut trainer, &options(rule, 100)).unwrap();
         assert!(outcome.reached_threshold);
         assert_eq!(outcome.iterations, 20);
-        // 500 episodes on 64 envs: 8 rounds (512 episodes).
+        // 500 episodes on 64 envs: 8 rounds (512 episodes), all of them run: 81 % never puts
+        // 80 % out of reach.
         assert_eq!(trainer.fresh_calls, vec![(None, 8, CONFIRM_SEED + 20)]);
+        assert_eq!(trainer.record.confirmed_episodes, Some(512));
         assert_eq!(outcome.success_rate, trainer.record.confirmed.unwrap());
         assert!(outcome.wall_s >= 20.0);
         // A resumed run that had passed stays passed: no further iteration.

@@ -217,6 +217,20 @@ impl Stopping {
             Stopping::CheckpointEval { .. } => "checkpoint_eval",
         }
     }
+
+    /// How the greedy window's episodes are judged: at the episode's end, after the settle, as
+    /// the confirmation and the final evaluation judge (`Confirmed`), so that a window that
+    /// passes predicts a confirmation that passes; at every step like training's episodes
+    /// (`GreedyWindow`, the lenient rule, kept as it was for the sweeps that used it).
+    /// `horizon`: the episode's control steps.
+    pub fn window_judge(self, horizon: u32) -> crate::transfer::Judge {
+        match self {
+            Stopping::Confirmed { .. } => crate::transfer::Judge::at_end(horizon),
+            Stopping::GreedyWindow | Stopping::CheckpointEval { .. } => {
+                crate::transfer::Judge::AnyStep
+            }
+        }
+    }
 }
 
 /// The PPO hyperparameters the trainer uses when the plan gives none: the lowering's defaults.
@@ -624,9 +638,10 @@ impl Trainer {
         batch
     }
 
-    /// One greedy episode per env from evaluation seeds (argmax contacts, mean actions); its
-    /// outcomes join the evaluation window, whose success rate it returns. Counted in `wall_s`.
-    pub fn greedy_evaluation(&mut self) -> Result<f64, TrainError> {
+    /// One greedy episode per env from evaluation seeds (argmax contacts, mean actions), judged
+    /// by `judge`; its outcomes join the evaluation window, whose success rate it returns.
+    /// Counted in `wall_s`.
+    pub fn greedy_evaluation(&mut self, judge: crate::transfer::Judge) -> Result<f64, TrainError> {
         let started = Instant::now();
         let model = self.model.valid();
         let seed = 0x6EED_u64 ^ self.state.iteration;
@@ -642,8 +657,10 @@ impl Trainer {
             streams: Streams::Shared,
         };
         let mut rng = SplitMix64::new(seed);
-        let rollout = run_episodes(&mut self.learner, &seeds, &acting, &mut rng)?;
-        let outcomes: Vec<bool> = rollout.trajectories.iter().map(|t| t.success).collect();
+        let training_judge = self.learner.vec_env.set_judge(judge);
+        let rollout = run_episodes(&mut self.learner, &seeds, &acting, &mut rng);
+        self.learner.vec_env.set_judge(training_judge);
+        let outcomes: Vec<bool> = rollout?.trajectories.iter().map(|t| t.success).collect();
         push_outcomes(&mut self.state.greedy, &outcomes, EVAL_WINDOW);
         self.state.wall_s += started.elapsed().as_secs_f64();
         Ok(self.state.greedy_success_rate().unwrap_or(0.0))
@@ -651,24 +668,27 @@ impl Trainer {
 
     /// `rounds` greedy episodes on each of `envs` fresh envs (the training's count when `None`)
     /// from the evaluation seeds of `seed`: argmax contacts and mean actions, success judged at
-    /// the episode's end. Not counted in `wall_s` (the paper's checkpoint evaluation, and the
-    /// default rule's confirmation, whose time the loop adds).
+    /// the episode's end; with `give_up_below`, it stops once that rate is out of reach. Not
+    /// counted in `wall_s` (the paper's checkpoint evaluation, and the default rule's
+    /// confirmation, whose time the loop adds).
     pub fn fresh_evaluation(
         &mut self,
         envs: Option<usize>,
         rounds: usize,
         seed: u64,
+        give_up_below: Option<f64>,
     ) -> Result<crate::learn::eval::EvalResult, TrainError> {
         let envs = envs.unwrap_or(self.learner.num_envs());
         let threads = self.learner.vec_env.threads();
         let mut learner = crate::learn::run_loop::fresh_learner(&self.config, envs, threads)?;
         let model = self.model.valid();
-        Ok(crate::learn::eval::evaluate(
+        Ok(crate::learn::eval::evaluate_observed(
             &mut learner,
             &model,
             &self.state.observations,
             rounds.max(1),
             seed,
+            &mut crate::learn::eval::EvalHooks::quiet(give_up_below),
         )?)
     }
 
@@ -700,8 +720,8 @@ impl Iterate for Trainer {
         self.iterate()
     }
 
-    fn window_evaluation(&mut self) -> Result<f64, TrainError> {
-        self.greedy_evaluation()
+    fn window_evaluation(&mut self, judge: crate::transfer::Judge) -> Result<f64, TrainError> {
+        self.greedy_evaluation(judge)
     }
 
     fn window(&self) -> Option<(f64, usize)> {
@@ -713,8 +733,9 @@ impl Iterate for Trainer {
         envs: Option<usize>,
         rounds: usize,
         seed: u64,
+        give_up_below: Option<f64>,
     ) -> Result<crate::learn::eval::EvalResult, TrainError> {
-        Trainer::fresh_evaluation(self, envs, rounds, seed)
+        Trainer::fresh_evaluation(self, envs, rounds, seed, give_up_below)
     }
 
     fn add_wall_s(&mut self, seconds: f64) {
