@@ -101,6 +101,15 @@ impl WirePose {
     }
 }
 
+/// How the scripted push of [`bench_push`] pushes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PushStyle {
+    /// Metres forward per control step at most (`None`: the plan's step limit).
+    pub step: Option<f32>,
+    /// Fingers open (two contacts: a stable push) instead of closed.
+    pub open_fingers: bool,
+}
+
 /// The scripted push of `zerobot sim` from one start in every env, timed, with env 0's motion
 /// recorded for another engine to replay (`zerobot bench mujoco`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -119,6 +128,9 @@ pub struct PushRecording {
     pub palm_start: WirePose,
     pub fingers_start: [f32; 2],
     pub motion: Vec<MotionStep>,
+    /// Where env 0's object was after each control step.
+    #[serde(default)]
+    pub object_path: Vec<[f32; 3]>,
     /// Where env 0's object ended.
     pub object_end: WirePose,
     /// The envs' objects' end positions spread (the largest distance from env 0's), metres:
@@ -131,17 +143,22 @@ pub struct PushRecording {
 
 /// Runs `zerobot sim`'s scripted push for `control_steps` control steps in `envs` envs of
 /// `config` (all reset from seed 0, so all start alike; episodes run on past the task's
-/// horizon, no resets) on a pool of `threads` threads.
+/// horizon, no resets) on a pool of `threads` threads, pushing as `push` says.
 pub fn bench_push(
     config: &EnvConfig,
     envs: usize,
     threads: usize,
     control_steps: usize,
+    push: PushStyle,
 ) -> Result<PushRecording, BenchError> {
     let mut vec_env = VecEnv::new(config, envs, Some(threads))?;
     vec_env.set_auto_reset(false);
     vec_env.reset(&vec![0; envs])?;
     let mut policy = crate::scripted::PushPolicy::new(&vec_env, true, 0);
+    if let Some(step) = push.step {
+        policy = policy.with_push_step(step);
+    }
+    policy = policy.with_open_fingers(push.open_fingers);
     // The first call places every env's gripper (a teleport), before anything is timed.
     let mut actions = policy.actions(&mut vec_env)?;
     let env0 = vec_env.env(0)?;
@@ -161,6 +178,7 @@ pub fn bench_push(
         .finger_values(&env0.world.physics, &env0.world.gripper);
     let dt = config.sim.physics_dt as f32;
     let mut motion = Vec::with_capacity(control_steps * config.sim.substeps.max(1) as usize);
+    let mut object_path = Vec::with_capacity(control_steps);
     let mut seconds = 0.0;
     for step in 0..control_steps {
         if step > 0 {
@@ -181,6 +199,7 @@ pub fn bench_push(
         let started = Instant::now();
         vec_env.step(&actions)?;
         seconds += started.elapsed().as_secs_f64();
+        object_path.push(vec_env.object_pose(0)?.translation.to_array());
     }
     let end = vec_env.object_pose(0)?;
     let mut end_spread_m = 0.0f32;
@@ -200,6 +219,7 @@ pub fn bench_push(
         palm_start,
         fingers_start,
         motion,
+        object_path,
         object_end: WirePose::of(&end),
         end_spread_m,
         pushed: policy.stats.pushes > 0,

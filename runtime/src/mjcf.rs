@@ -9,10 +9,14 @@
 //!   computes the same centre of mass and inertia from uniform density per piece as rapier does;
 //! - the background: static geoms of the world body (boxes, the ramp's hull, cylinders; a mesh
 //!   background becomes its convex hull in MuJoCo, which the exporter says);
-//! - the gripper: the palm a mocap body (kinematic: it goes where it is put, as rapier's
-//!   position-based kinematic palm), each finger a child body on a slide joint with the URDF's
-//!   axis and limits, driven by a position actuator with the same stiffness, damping and force
-//!   cap as rapier's force-based joint motor;
+//! - the gripper: rapier's palm is kinematic (position-based: it goes where it is put, and
+//!   contacts see the velocity of its sweep). MuJoCo's kinematic bodies (mocap) jump and have
+//!   no velocity, so a push would resolve by penetration alone and knock the object ahead; the
+//!   palm is instead a free body of [`PALM_MASS`] (gravity compensated) held to a mocap target
+//!   `palm_target` by a stiff weld, MuJoCo's usual way to drive a hand. Each finger is a child
+//!   body of the palm on a slide joint with the URDF's axis and limits, driven by a position
+//!   actuator with the same stiffness, damping and force cap as rapier's force-based joint
+//!   motor;
 //! - contacts: rapier combines two colliders' frictions by their average, MuJoCo by their
 //!   maximum, so every colliding pair is listed explicitly (`<contact><pair>`) with the
 //!   average, and no geom collides by `contype`/`conaffinity` (the gripper's own parts never
@@ -21,10 +25,9 @@
 //!   (120 Hz springs) as MuJoCo allows: `solref` time constant of two time steps (MuJoCo's
 //!   stability floor), critically damped; the finger limits as stiff (rapier's are hard).
 //!
-//! What does not map: rapier's kinematic palm sweeps from pose to pose with the velocity that
-//! takes, and contacts see that velocity; a MuJoCo mocap body jumps and has none, so a push
-//! resolves by penetration and a pushed object can hop (docs/benchmarks.md measures how far
-//! apart the engines leave the object).
+//! What does not map: the welded palm trails its target by a few millimetres under load
+//! (rapier's goes exactly where it is put). docs/benchmarks.md measures how far apart the
+//! engines leave a pushed object.
 //!
 //! Articulated objects are not exported yet (their links and joint would map to bodies and a
 //! hinge or slide joint the same way): the exporter refuses them with [`MjcfError`].
@@ -35,6 +38,10 @@ use rapier3d::math::{Pose, Rotation, Vector};
 use rapier3d::prelude::SharedShape;
 
 use crate::gripper::{FINGER_DAMPING, FINGER_STIFFNESS, SQUEEZE_OVERSHOOT};
+
+/// The MJCF palm's mass, kilograms: five times the fingers' and several times a task object's,
+/// so that the weld, not the contact, decides where the palm goes.
+pub const PALM_MASS: f32 = 1.0;
 use crate::world::Scene;
 
 #[derive(Debug, thiserror::Error)]
@@ -101,15 +108,22 @@ pub fn scene_mjcf(scene: &Scene, model_name: &str) -> Result<(String, Vec<String
     let gripper = &scene.gripper;
     writeln!(
         world,
-        "    <body name=\"palm\" mocap=\"true\" {}>",
+        "    <body name=\"palm_target\" mocap=\"true\" {}/>",
         pose_attrs(&Pose::IDENTITY)
     )
     .ok();
+    writeln!(
+        world,
+        "    <body name=\"palm\" gravcomp=\"1\" {}>\n      <freejoint name=\"palm\"/>",
+        pose_attrs(&Pose::IDENTITY)
+    )
+    .ok();
+    let palm_piece_mass = PALM_MASS / gripper.palm_shapes.len().max(1) as f32;
     for (i, (palm_from_shape, shape)) in gripper.palm_shapes.iter().enumerate() {
         let name = format!("palm_{i}");
         let geom = geom_xml(&name, shape, palm_from_shape, &mut assets)
             .ok_or_else(|| shape_error(&name, shape))?;
-        writeln!(world, "      {geom}/>").ok();
+        writeln!(world, "      {geom} mass=\"{}\"/>", num(palm_piece_mass)).ok();
         gripper_geoms.push((name, gripper.friction));
     }
     let mut actuators = String::new();
@@ -120,7 +134,7 @@ pub fn scene_mjcf(scene: &Scene, model_name: &str) -> Result<(String, Vec<String
         let side = if f == 0 { "left" } else { "right" };
         writeln!(
             world,
-            "      <body name=\"{side}_finger\" {}>\n        <joint name=\"{side}_finger\" type=\"slide\" axis=\"{}\" range=\"{} {}\" solreflimit=\"{solref}\" solimplimit=\"0.99 0.999 0.0001\"/>",
+            "      <body name=\"{side}_finger\" gravcomp=\"1\" {}>\n        <joint name=\"{side}_finger\" type=\"slide\" axis=\"{}\" range=\"{} {}\" solreflimit=\"{solref}\" solimplimit=\"0.99 0.999 0.0001\"/>",
             pose_attrs(&finger.palm_from_joint),
             vec_text(finger.axis),
             num(finger.limits[0]),
@@ -196,6 +210,11 @@ pub fn scene_mjcf(scene: &Scene, model_name: &str) -> Result<(String, Vec<String
     writeln!(xml, "  <asset>\n{assets}  </asset>").ok();
     writeln!(xml, "  <worldbody>\n{world}  </worldbody>").ok();
     writeln!(xml, "  <contact>\n{pairs}  </contact>").ok();
+    writeln!(
+        xml,
+        "  <equality>\n    <weld name=\"palm\" body1=\"palm_target\" body2=\"palm\" solref=\"{solref}\" solimp=\"0.99 0.999 0.0001\"/>\n  </equality>"
+    )
+    .ok();
     writeln!(xml, "  <actuator>\n{actuators}  </actuator>").ok();
     xml.push_str("</mujoco>\n");
     Ok((xml, notes))

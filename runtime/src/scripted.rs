@@ -50,6 +50,10 @@ pub struct PushPolicy {
     rng: SplitMix64,
     max_translation: f32,
     max_rotation: f32,
+    /// The push's forward step per control step, at most `max_translation`, metres.
+    push_step: f32,
+    /// Push with the fingers open (two contacts, a stable push) instead of closed (one).
+    open_fingers: bool,
     pub stats: PolicyStats,
 }
 
@@ -70,8 +74,26 @@ impl PushPolicy {
             rng: SplitMix64::new(seed ^ 0x5C21_97ED),
             max_translation: limits.max_step_translation as f32,
             max_rotation: limits.max_step_rotation as f32,
+            push_step: limits.max_step_translation as f32,
+            open_fingers: false,
             stats: PolicyStats::default(),
         }
+    }
+
+    /// Pushes at most `step` metres forward per control step (the plan's step limit still
+    /// bounds it): a slow push keeps the object against the fingers, where a fast one knocks it
+    /// ahead (the physics of the knock is what engines disagree on most).
+    pub fn with_push_step(mut self, step: f32) -> PushPolicy {
+        self.push_step = step.clamp(0.0, self.max_translation);
+        self
+    }
+
+    /// Pushes with the fingers open: two contacts straddle the object's back, a push that
+    /// stays stable where a single closed-finger contact lets the object slide off to one side
+    /// (which side is decided by the smallest difference: two engines cannot agree on it).
+    pub fn with_open_fingers(mut self, open: bool) -> PushPolicy {
+        self.open_fingers = open;
+        self
     }
 
     /// Envs whose episode ended start over (the vector env has already reset them).
@@ -92,9 +114,14 @@ impl PushPolicy {
                 self.phases[env] = self.place(vec_env, env)?;
             }
             let action = match self.phases[env] {
-                Phase::Push { direction, height } => {
-                    push_action(vec_env, env, direction, height, self.max_translation)?
-                }
+                Phase::Push { direction, height } => push_action(
+                    vec_env,
+                    env,
+                    direction,
+                    height,
+                    self.push_step,
+                    !self.open_fingers,
+                )?,
                 Phase::Start | Phase::Random => self.random_action(),
             };
             actions.push(action);
@@ -138,12 +165,17 @@ impl PushPolicy {
             * Rotation::from_rotation_x(std::f32::consts::PI))
         .normalize();
         let tcp_from_palm = gripper.palm_from_tcp.inverse();
+        let q = if self.open_fingers {
+            gripper.open_value()
+        } else {
+            gripper.closed_value()
+        };
         for back_off in BACK_OFFS {
             let tcp = centre - direction * (back + back_off);
             let mut world_from_tcp = Pose::from_parts(Vector::new(tcp.x, tcp.y, height), rotation);
             // Lift the gripper until its lowest point clears the surface the object stands on.
             let lowest = gripper
-                .world_shapes(&(world_from_tcp * tcp_from_palm), gripper.closed_value())
+                .world_shapes(&(world_from_tcp * tcp_from_palm), q)
                 .iter()
                 .map(|(pose, shape)| shape.compute_aabb(pose).mins.z)
                 .fold(f32::INFINITY, f32::min);
@@ -151,7 +183,7 @@ impl PushPolicy {
                 world_from_tcp.translation.z += bottom + FLOOR_CLEARANCE - lowest;
             }
             let world_from_palm = world_from_tcp * tcp_from_palm;
-            match vec_env.teleport_gripper(env, world_from_palm, false) {
+            match vec_env.teleport_gripper(env, world_from_palm, self.open_fingers) {
                 Ok(()) => {
                     self.stats.pushes += 1;
                     return Ok(Phase::Push {
@@ -169,13 +201,15 @@ impl PushPolicy {
 }
 
 /// Moves the tool centre point along the (current) goal direction by the remaining distance,
-/// at most one step, and steers it back behind the object and to its pushing height.
+/// at most `push_step`, and steers it back behind the object and to its pushing height, the
+/// fingers closed or open as `close` says.
 fn push_action(
     vec_env: &VecEnv,
     env: usize,
     direction: Vector,
     height: f32,
-    max_translation: f32,
+    push_step: f32,
+    close: bool,
 ) -> Result<Action, EnvError> {
     let scene = vec_env.context().scene.clone();
     let world_from_object = vec_env.object_pose(env)?;
@@ -195,7 +229,7 @@ fn push_action(
     offset.z = 0.0;
     let sideways = offset - direction * offset.dot(direction);
     let forward = if remaining > 0.004 {
-        direction * remaining.min(max_translation)
+        direction * remaining.min(push_step)
     } else {
         Vector::ZERO
     };
@@ -204,6 +238,6 @@ fn push_action(
     Ok(Action {
         translation: translation.to_array(),
         rotation: [0.0; 3],
-        close: true,
+        close,
     })
 }

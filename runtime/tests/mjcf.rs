@@ -127,12 +127,23 @@ fn the_mjcf_scene_has_the_worlds_pieces_masses_frictions_joints_and_drives() {
         Some("object".into())
     );
 
-    // The gripper: a mocap palm, two fingers on slide joints with the URDF's limits, position
-    // drives with rapier's motor gains and force cap.
-    let palm = find("body")
-        .find(|b| b.attrs["name"] == "palm")
-        .expect("palm");
-    assert_eq!(palm.attrs["mocap"], "true");
+    // The gripper: a free palm welded to a mocap target, two fingers on slide joints with the
+    // URDF's limits, position drives with rapier's motor gains and force cap.
+    let target = find("body")
+        .find(|b| b.attrs["name"] == "palm_target")
+        .expect("palm target");
+    assert_eq!(target.attrs["mocap"], "true");
+    assert_eq!(
+        find("freejoint")
+            .filter_map(|j| j.body.clone())
+            .collect::<Vec<_>>(),
+        vec!["object".to_owned(), "palm".to_owned()]
+    );
+    let weld = find("weld").next().expect("the palm's weld");
+    assert_eq!(
+        (weld.attrs["body1"].as_str(), weld.attrs["body2"].as_str()),
+        ("palm_target", "palm")
+    );
     for (side, finger) in ["left", "right"].iter().zip(&scene.gripper.fingers) {
         let joint = find("joint")
             .find(|j| j.attrs["name"] == format!("{side}_finger"))
@@ -213,7 +224,7 @@ fn an_articulated_scene_is_refused_with_a_reason() {
 fn the_recorded_push_has_a_palm_pose_per_physics_step_and_moves_the_object() {
     let config = common::slide_bowl();
     let steps = 12;
-    let recording = bench_push(&config, 3, 1, steps).expect("push");
+    let recording = bench_push(&config, 3, 1, steps, Default::default()).expect("push");
     assert!(recording.pushed);
     let substeps = config.sim.substeps.max(1) as usize;
     assert_eq!(recording.motion.len(), steps * substeps);
@@ -239,6 +250,48 @@ fn the_recorded_push_has_a_palm_pose_per_physics_step_and_moves_the_object() {
             .all(|m| m.finger_target <= closed + 1e-6)
     );
     // The bowl moves towards its goal (−x).
+    let (start, end) = (
+        recording.object_start.position,
+        recording.object_end.position,
+    );
+    assert!(end[0] < start[0] - 0.005, "{start:?} → {end:?}");
+}
+
+#[test]
+fn the_open_finger_push_keeps_the_fingers_open_and_records_the_object_path() {
+    let config = common::slide_bowl();
+    let steps = 12;
+    let style = zerobot_runtime::bench::PushStyle {
+        step: Some(0.01),
+        open_fingers: true,
+    };
+    let recording = bench_push(&config, 2, 1, steps, style).expect("push");
+    assert!(recording.pushed);
+    let context = EnvContext::new(&config).expect("scene");
+    let open = context.scene.gripper.open_value();
+    assert!(
+        recording
+            .motion
+            .iter()
+            .all(|m| m.finger_target >= open - 1e-6),
+        "the fingers are driven open"
+    );
+    // One object position per control step, the last where the object ended.
+    assert_eq!(recording.object_path.len(), steps);
+    assert_eq!(
+        recording.object_path.last().copied(),
+        Some(recording.object_end.position)
+    );
+    // The palm stays within the plan's step per control step, spread evenly over substeps.
+    let substeps = config.sim.substeps.max(1) as f32;
+    let mut last = recording.palm_start.position;
+    for step in &recording.motion {
+        let p = step.palm_position;
+        let moved =
+            ((p[0] - last[0]).powi(2) + (p[1] - last[1]).powi(2) + (p[2] - last[2]).powi(2)).sqrt();
+        assert!(moved <= 0.02 / substeps * 1.01, "{moved}");
+        last = p;
+    }
     let (start, end) = (
         recording.object_start.position,
         recording.object_end.position,

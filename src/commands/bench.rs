@@ -148,6 +148,15 @@ pub struct BenchMujocoArgs {
     pub steps: usize,
     #[arg(long, default_value_t = 2, value_parser = crate::commands::threads_flag)]
     pub threads: usize,
+    /// The push's forward step per control step, metres (default: the plan's step limit). A
+    /// slow push keeps the object against the fingers: the agreement check's motion.
+    #[arg(long, value_parser = push_step_flag)]
+    pub push_step: Option<f32>,
+    /// Push with the fingers closed, as `zerobot sim` does. By default they are open: two
+    /// contacts, a push that stays stable; closed fingers touch a round object at one point, and
+    /// it slides off to a side that the smallest difference decides, so the engines cannot agree.
+    #[arg(long)]
+    pub closed_fingers: bool,
     /// Where `scene.xml` and `motion.json` go. Default: runs/mujoco/<task>.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
@@ -190,6 +199,10 @@ pub fn bench_mujoco(args: &BenchMujocoArgs) -> ExitCode {
         args.envs,
         args.threads,
         args.steps,
+        zerobot_runtime::bench::PushStyle {
+            step: args.push_step,
+            open_fingers: !args.closed_fingers,
+        },
     ) {
         Ok(r) => r,
         Err(e) => return fail(e.to_string()),
@@ -230,4 +243,12 @@ pub fn bench_mujoco(args: &BenchMujocoArgs) -> ExitCode {
         out.join("motion.json").display()
     );
     ExitCode::SUCCESS
+}
+
+/// `--push-step`: a positive, finite length in metres.
+fn push_step_flag(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("`{text}` is not a positive length in metres")),
+    }
 }
