@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 
 use quick_xml::Reader;
 use quick_xml::events::Event;
-use zerobot_runtime::bench::bench_push;
+use zerobot_runtime::bench::{PushRecording, PushStyle, bench_push};
 use zerobot_runtime::env::EnvContext;
 use zerobot_runtime::gripper::{FINGER_DAMPING, FINGER_STIFFNESS};
 use zerobot_runtime::mjcf::scene_mjcf;
@@ -220,6 +220,21 @@ fn an_articulated_scene_is_refused_with_a_reason() {
     assert!(error.to_string().contains("articulated"), "{error}");
 }
 
+/// How far the palm moves at each physics step of the recorded motion, metres.
+fn palm_step_lengths(recording: &PushRecording) -> Vec<f32> {
+    let mut last = recording.palm_start.position;
+    recording
+        .motion
+        .iter()
+        .map(|step| {
+            let p = step.palm_position;
+            let moved = (0..3).map(|i| (p[i] - last[i]).powi(2)).sum::<f32>().sqrt();
+            last = p;
+            moved
+        })
+        .collect()
+}
+
 #[test]
 fn the_recorded_push_has_a_palm_pose_per_physics_step_and_moves_the_object() {
     let config = common::slide_bowl();
@@ -232,13 +247,8 @@ fn the_recorded_push_has_a_palm_pose_per_physics_step_and_moves_the_object() {
     assert_eq!(recording.end_spread_m, 0.0);
     // The palm moves at most one action's step per control step, spread evenly over substeps.
     let max_step = config.train.action_space.max_step_translation as f32 / substeps as f32;
-    let mut last = recording.palm_start.position;
-    for step in &recording.motion {
-        let p = step.palm_position;
-        let moved =
-            ((p[0] - last[0]).powi(2) + (p[1] - last[1]).powi(2) + (p[2] - last[2]).powi(2)).sqrt();
+    for moved in palm_step_lengths(&recording) {
         assert!(moved <= max_step * 1.01 + 1e-6, "{moved} > {max_step}");
-        last = p;
     }
     // The push runs with the fingers commanded closed: their target stays at or past closed.
     let context = EnvContext::new(&config).expect("scene");
@@ -261,7 +271,7 @@ fn the_recorded_push_has_a_palm_pose_per_physics_step_and_moves_the_object() {
 fn the_open_finger_push_keeps_the_fingers_open_and_records_the_object_path() {
     let config = common::slide_bowl();
     let steps = 12;
-    let style = zerobot_runtime::bench::PushStyle {
+    let style = PushStyle {
         step: Some(0.01),
         open_fingers: true,
     };
@@ -284,13 +294,8 @@ fn the_open_finger_push_keeps_the_fingers_open_and_records_the_object_path() {
     );
     // The palm stays within the plan's step per control step, spread evenly over substeps.
     let substeps = config.sim.substeps.max(1) as f32;
-    let mut last = recording.palm_start.position;
-    for step in &recording.motion {
-        let p = step.palm_position;
-        let moved =
-            ((p[0] - last[0]).powi(2) + (p[1] - last[1]).powi(2) + (p[2] - last[2]).powi(2)).sqrt();
+    for moved in palm_step_lengths(&recording) {
         assert!(moved <= 0.02 / substeps * 1.01, "{moved}");
-        last = p;
     }
     let (start, end) = (
         recording.object_start.position,

@@ -30,9 +30,7 @@ use zerobot_plan::CemConfig;
 use crate::env::Action;
 use crate::error::{BuildError, EnvError};
 use crate::learn::episodes::{EpisodeObserver, Learner, Unobserved};
-use crate::learn::eval::{
-    EVAL_SEED_BASE, EvalHooks, EvalResult, eval_seeds, out_of_reach, result_of,
-};
+use crate::learn::eval::{EVAL_SEED_BASE, EvalHooks, EvalResult, eval_seeds, result_of};
 use crate::learn::run_loop::{Iterate, StopRecord, fresh_learner, run_loop};
 use crate::learn::train::{
     EVAL_WINDOW, IterationMetrics, ProgressDetail, SUCCESS_WINDOW, TrainError, TrainOptions,
@@ -516,11 +514,7 @@ pub fn evaluate_sequence_observed(
         successes += outcomes.iter().filter(|o| o.success).count();
         total += outcomes.len();
         returns += outcomes.iter().map(|o| o.episode_return).sum::<f64>();
-        (hooks.on_round)(round + 1, &result_of(successes, total, returns));
-        if hooks
-            .give_up_below
-            .is_some_and(|t| out_of_reach(successes, total, t))
-        {
+        if hooks.round_done(round + 1, successes, total, returns) {
             break;
         }
     }

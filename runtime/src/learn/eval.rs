@@ -90,6 +90,22 @@ pub struct EvalHooks<'a> {
     pub give_up_below: Option<f64>,
 }
 
+impl EvalHooks<'_> {
+    /// After round `round` (1-based) with `successes` of `total` episodes so far: tells
+    /// `on_round`, and says whether a sequential evaluation stops here.
+    pub fn round_done(
+        &mut self,
+        round: usize,
+        successes: usize,
+        total: usize,
+        returns: f64,
+    ) -> bool {
+        (self.on_round)(round, &result_of(successes, total, returns));
+        self.give_up_below
+            .is_some_and(|t| out_of_reach(successes, total, t))
+    }
+}
+
 impl EvalHooks<'static> {
     /// No observer, no progress (both zero-sized: nothing is allocated, nothing leaks).
     pub fn quiet(give_up_below: Option<f64>) -> EvalHooks<'static> {
@@ -135,11 +151,7 @@ pub fn evaluate_observed(
         returns += rollout.mean_return() * rollout.trajectories.len() as f64;
         chosen += rollout.contacts_chosen;
         refused += rollout.contacts_refused;
-        (hooks.on_round)(round + 1, &result_of(successes, total, returns));
-        if hooks
-            .give_up_below
-            .is_some_and(|t| out_of_reach(successes, total, t))
-        {
+        if hooks.round_done(round + 1, successes, total, returns) {
             break;
         }
     }
