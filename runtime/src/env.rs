@@ -15,6 +15,54 @@ use crate::state::{State, StateLayout, StateValues};
 use crate::transfer::{FINAL_SETTLE_S, Judge, Perception, TRACKER_STREAM};
 use crate::world::{ColliderRole, EnvConfig, Scene, World};
 
+/// The gripper's collision shapes at one pose, each with its world bounding box widened by the
+/// teleport margin: the test behind a teleport and the contact sampler's filter.
+struct GripperAt {
+    shapes: Vec<(Pose, SharedShape, rapier3d::parry::bounding_volume::Aabb)>,
+}
+
+impl GripperAt {
+    fn new(context: &EnvContext, world_from_palm: &Pose, q: f32) -> GripperAt {
+        // A little wider than the margin, so that rounding in the boxes can only send a pair
+        // on to the exact query, never skip one that is within the margin.
+        let widen = TELEPORT_MARGIN * 1.01 + 1e-6;
+        let shapes = context
+            .scene
+            .gripper
+            .world_shapes(world_from_palm, q)
+            .into_iter()
+            .map(|(pose, shape)| {
+                let aabb = shape.compute_aabb(&pose).loosened(widen);
+                (pose, shape, aabb)
+            })
+            .collect();
+        GripperAt { shapes }
+    }
+
+    /// Whether a gripper shape comes within [`TELEPORT_MARGIN`] of `shape` at `pose`. Boxes first:
+    /// boxes further apart than the margin hold shapes further apart than it. Then parry's
+    /// contact query, whose distance is checked too: its GJK may return the closest points of a
+    /// pair further apart than the prediction asked for (measured: 4–14 mm for a 2 mm margin,
+    /// refusing valid contacts). An unsupported shape pair counts as touching: refusing is the
+    /// safe side.
+    fn near(&self, pose: &Pose, shape: &dyn rapier3d::parry::shape::Shape) -> bool {
+        let aabb = shape.compute_aabb(pose);
+        self.shapes
+            .iter()
+            .any(|(gripper_pose, gripper_shape, gripper_aabb)| {
+                gripper_aabb.intersects(&aabb)
+                    && query::contact(
+                        gripper_pose,
+                        gripper_shape.as_ref(),
+                        pose,
+                        shape,
+                        TELEPORT_MARGIN,
+                    )
+                    .map_or(true, |c| c.is_some_and(|c| c.dist <= TELEPORT_MARGIN))
+            })
+    }
+}
+
 /// Physics steps the object is left to settle after its drop, before the episode starts.
 pub const SETTLE_STEPS: u32 = 20;
 /// A teleported gripper closer than this to the object or the background is refused, metres.
@@ -610,7 +658,7 @@ impl Env {
         world_from_palm: &Pose,
         q: f32,
     ) -> Option<ColliderRole> {
-        let shapes = context.scene.gripper.world_shapes(world_from_palm, q);
+        let gripper = GripperAt::new(context, world_from_palm, q);
         let obstacles = &self.world.obstacles;
         let is_object = |role: &ColliderRole| *role == ColliderRole::Object;
         // Object colliders first, then the rest, in their order: no copy, no sort.
@@ -618,18 +666,9 @@ impl Env {
         let others = obstacles.iter().filter(|(_, role)| !is_object(role));
         objects.chain(others).find_map(|&(handle, role)| {
             let collider = self.world.physics.colliders.get(handle)?;
-            let near = shapes.iter().any(|(pose, shape)| {
-                // An unsupported shape pair counts as touching: refusing is the safe side.
-                query::contact(
-                    pose,
-                    shape.as_ref(),
-                    collider.position(),
-                    collider.shape(),
-                    TELEPORT_MARGIN,
-                )
-                .map_or(true, |c| c.is_some())
-            });
-            near.then_some(role)
+            gripper
+                .near(collider.position(), collider.shape())
+                .then_some(role)
         })
     }
 
@@ -643,19 +682,9 @@ impl Env {
                 .first_obstacle_near(context, world_from_palm, q)
                 .is_some();
         };
-        let shapes = context.scene.gripper.world_shapes(world_from_palm, q);
-        let near = |pose: &Pose, shape: &dyn rapier3d::parry::shape::Shape| {
-            shapes.iter().any(|(gripper_pose, gripper_shape)| {
-                query::contact(
-                    gripper_pose,
-                    gripper_shape.as_ref(),
-                    pose,
-                    shape,
-                    TELEPORT_MARGIN,
-                )
-                .map_or(true, |c| c.is_some())
-            })
-        };
+        let gripper = GripperAt::new(context, world_from_palm, q);
+        let near =
+            |pose: &Pose, shape: &dyn rapier3d::parry::shape::Shape| gripper.near(pose, shape);
         let trained_hit = match (&perception.trained.articulation, &self.world.articulation) {
             // The trained parts at the real links' poses (the same joints and link frames).
             (Some(model), Some(handles)) => {

@@ -144,6 +144,83 @@ fn candidates_are_collision_free_and_of_the_stage_types() {
     }
 }
 
+/// The teleport test (the contact sampler's filter) refuses a pose exactly when a gripper shape
+/// comes within the margin of an obstacle. Palm poses drawn around the bowl, from well clear to
+/// deep inside, both finger openings, each judged by parry's `distance` against every obstacle.
+/// Catches a box prefilter that skips a near pair, and parry's `contact` taken at its word: its
+/// GJK may report a pair 4–14 mm apart for a 2 mm prediction.
+#[test]
+fn the_teleport_test_answers_as_the_exact_query_alone() {
+    use zerobot_runtime::env::TELEPORT_MARGIN;
+    use zerobot_runtime::{Pose, Rotation};
+    let config = common::slide_bowl();
+    let context = EnvContext::new(&config).expect("scene");
+    let env = Env::new(&context, 5);
+    let gripper = &context.scene.gripper;
+    let bowl = env.world.object_pose(&context.scene).translation;
+    let mut rng = SplitMix64::new(17);
+    let (mut near, mut clear, mut close_calls) = (0, 0, 0);
+    for i in 0..3000 {
+        let q = if i % 2 == 0 {
+            gripper.open_value()
+        } else {
+            gripper.closed_value()
+        };
+        let offset = Vector::new(
+            rng.uniform(-0.15, 0.15) as f32,
+            rng.uniform(-0.15, 0.15) as f32,
+            rng.uniform(-0.05, 0.2) as f32,
+        );
+        let axis = Vector::new(
+            rng.uniform(-1.0, 1.0) as f32,
+            rng.uniform(-1.0, 1.0) as f32,
+            rng.uniform(-1.0, 1.0) as f32,
+        )
+        .normalize_or(Vector::Z);
+        let angle = rng.uniform(0.0, std::f64::consts::PI) as f32;
+        let palm = Pose::from_parts(bowl + offset, Rotation::from_axis_angle(axis, angle));
+        let shapes = gripper.world_shapes(&palm, q);
+        let mut nearest = f32::INFINITY;
+        for (handle, _) in &env.world.obstacles {
+            let collider = &env.world.physics.colliders[*handle];
+            for (pose, shape) in &shapes {
+                let d = rapier3d::parry::query::distance(
+                    pose,
+                    shape.as_ref(),
+                    collider.position(),
+                    collider.shape(),
+                )
+                .expect("the scene's shape pairs are supported");
+                nearest = nearest.min(d.distance);
+            }
+        }
+        // Poses within a micrometre of the margin itself are left to rounding.
+        if (nearest - TELEPORT_MARGIN).abs() < 1e-6 {
+            continue;
+        }
+        let exact = nearest <= TELEPORT_MARGIN;
+        assert_eq!(
+            env.first_obstacle_near(&context, &palm, q).is_some(),
+            exact,
+            "pose {i}: nearest obstacle {nearest} m, {palm:?}, q {q}"
+        );
+        if exact {
+            near += 1
+        } else {
+            clear += 1
+        }
+        if nearest > TELEPORT_MARGIN && nearest < TELEPORT_MARGIN + 0.015 {
+            close_calls += 1;
+        }
+    }
+    // Both answers and poses near the margin itself occur.
+    assert!(near > 300 && clear > 300, "{near} near, {clear} clear");
+    assert!(
+        close_calls > 50,
+        "{close_calls} clear poses within 15 mm of the margin"
+    );
+}
+
 #[test]
 fn gae_of_a_terminal_episode_is_the_discounted_return_minus_values() {
     let rewards = [-1.0, -0.5, 2.0];
