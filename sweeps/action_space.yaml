@@ -13,9 +13,9 @@
 # - checkpoint_stopping: every checkpoint evaluated on 256 envs x 10 episodes (the paper's rule);
 #   zerobot stops on a greedy window of 128 episodes.
 # - paper_protocol: all three at once, for zerobot and zerobot_dir.
-# - hold_to_end: training episodes always run to the horizon with success judged at the last step
-#   (zerobot ends a training episode at the first step in the goal, so its policies are never
-#   asked to stay there; every evaluation judges at the end).
+# - end_at_success: training episodes end at the first step in the goal (zerobot's default until
+#   2026-12-16; now they run to the horizon with success judged at the last step, where every
+#   evaluation judges it, and policies ended at success learn to get there, not to stay).
 # Fair chances for the baselines where the paper is silent:
 # - cartesian_horizon: 60 control steps (the default 20 steps of at most 2 cm cannot reach the
 #   bowl's far side from the home pose 30 cm above it and push it 15 cm).
@@ -57,9 +57,9 @@ groups:
       contact_every: episode
       envs: 256
       stopping: {rule: checkpoint_eval, envs: 256, episodes: 10}
-  - name: hold_to_end
+  - name: end_at_success
     variants: [zerobot, zerobot_dir]
-    training: {episode_end: horizon}
+    training: {episode_end: success}
   - name: cartesian_horizon
     variants: [nocontact, nocontact_rew, trajopt_rew]
     training: {episode_steps: 60}

@@ -240,9 +240,9 @@ pub struct TrainingOverridesSpec {
     /// When training stops.
     #[serde(default)]
     pub stopping: Option<StoppingSpec>,
-    /// When a training episode ends: `success` (at the first step in the goal, zerobot's
-    /// default) or `horizon` (always at the last step, success judged there: the policy learns
-    /// to stay in the goal, which the evaluations judge).
+    /// When a training episode ends: `horizon` (the default: always at the last step, success
+    /// judged there: the policy learns to stay in the goal, which the evaluations judge) or
+    /// `success` (at the first step in the goal).
     #[serde(default)]
     pub episode_end: Option<Sp<EpisodeEndSpec>>,
     /// The scene's workspace box, world frame, metres (the task's `scene.workspace`): objects

@@ -76,9 +76,10 @@ pub struct TrainArgs {
     /// Where the plan and its assets are built. Default: build/<task name>.
     #[arg(long)]
     pub build_dir: Option<PathBuf>,
-    /// When a training episode ends: at the first step in the goal (`success`), or always at
-    /// the horizon with success judged at its last step (`horizon`: the policy learns to stay).
-    #[arg(long, value_enum, default_value_t = EpisodeEndArg::Success)]
+    /// When a training episode ends: always at the horizon with success judged at its last step
+    /// (`horizon`, the default: the policy learns to stay in the goal, where every evaluation
+    /// judges it), or at the first step in the goal (`success`: the policy learns to get there).
+    #[arg(long, value_enum, default_value_t = EpisodeEndArg::Horizon)]
     pub episode_end: EpisodeEndArg,
     /// No progress display (by default a live bar on a terminal, a line every 5 s in a log).
     #[arg(long, short)]

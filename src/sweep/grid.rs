@@ -57,7 +57,7 @@ impl Cell {
 }
 
 /// A group's overrides of the task's training settings; `None` keeps the task's value.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TrainingOverrides {
     /// Parallel simulated environments.
     pub envs: Option<u32>,
@@ -67,8 +67,23 @@ pub struct TrainingOverrides {
     pub stopping: Option<StoppingRule>,
     /// The scene's workspace box `(min, max)`, world frame, metres.
     pub workspace: Option<([f64; 3], [f64; 3])>,
-    /// Training episodes always run to the horizon (`episode_end: horizon`).
+    /// Training episodes always run to the horizon (`episode_end: horizon`, the default), or
+    /// end at the first step in the goal (`episode_end: success`).
     pub to_horizon: bool,
+}
+
+impl Default for TrainingOverrides {
+    /// The task's own settings, episodes to the horizon (`zerobot train`'s default too).
+    fn default() -> Self {
+        TrainingOverrides {
+            envs: None,
+            episode_steps: None,
+            contact_every: None,
+            stopping: None,
+            workspace: None,
+            to_horizon: true,
+        }
+    }
 }
 
 /// When contacts are sampled.
@@ -211,7 +226,7 @@ impl TrainingOverrides {
             to_horizon: spec
                 .episode_end
                 .as_ref()
-                .is_some_and(|e| e.value == zerobot_spec::sweep::EpisodeEndSpec::Horizon),
+                .is_none_or(|e| e.value == zerobot_spec::sweep::EpisodeEndSpec::Horizon),
         }
     }
 }
@@ -851,7 +866,7 @@ groups:
                     episodes: 10
                 }),
                 workspace: None,
-                to_horizon: false,
+                to_horizon: true,
             }
         );
         for cell in [default, paper] {

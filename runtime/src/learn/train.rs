@@ -158,10 +158,11 @@ impl PartialEq for ProgressSink {
 pub enum EpisodeEnd {
     /// At the first step that meets the task's criteria (or the horizon): the policy is never
     /// asked to stay in the goal.
-    #[default]
     AtSuccess,
     /// Always at the horizon, success judged at its last step (no settle): the policy learns to
-    /// reach the goal and stay there, which is what the evaluations judge.
+    /// reach the goal and stay there, which is what the evaluations judge. The default (`train`'s
+    /// and the sweeps' too).
+    #[default]
     AtHorizon,
 }
 
