@@ -891,6 +891,16 @@ groups:
         let cells = two_tasks().expand(&overridden).expect("expands");
         assert_eq!(cells[12].time_limit_s, Some(1800.0));
         assert_eq!(cells[0].time_limit_s, Some(100.0));
+        // Training episodes run to the horizon unless a group says `episode_end: success`.
+        assert!(default.training.to_horizon);
+        assert_eq!(GRID.matches("      envs: 256\n").count(), 1);
+        let at_success = GRID.replace(
+            "      envs: 256\n",
+            "      envs: 256\n      episode_end: success\n",
+        );
+        let cells = two_tasks().expand(&at_success).expect("expands");
+        assert!(!cells[12].training.to_horizon);
+        assert!(cells[0].training.to_horizon);
     }
 
     #[test]
