@@ -47,11 +47,12 @@ pub const ENTROPY_COEF: f64 = 0.0;
 pub const MAX_GRAD_NORM: f64 = 0.5;
 pub const HIDDEN: [u32; 2] = [64, 64];
 
-/// 256, not 64: with ~15-20 % of a push's candidates valid (slide_bowl), 64 leave the argmax ~10
-/// to choose from; the same trained policy judged with 256 scores 88-94 % against 67-77 % with 64,
-/// and slide_bowl's five seeds confirm 80 % in 80-148 s instead of none in 400 s
-/// (docs/benchmarks.md, "How many contact candidates").
-pub const CANDIDATES: u32 = 256;
+/// 512, not 64: with ~20 % of a push's candidates valid (slide_bowl), 64 leave the argmax ~12 to
+/// choose from; the same trained policy judged with 512 scores 91-95 % against 67-77 % with 64, and
+/// slide_bowl's five seeds confirm 80 % in a median of 51.3 s with 512, 87.3 s with 256, and not
+/// within 400 s with 64, at ~1.1 s per iteration either way (docs/benchmarks.md, "How many contact
+/// candidates").
+pub const CANDIDATES: u32 = 512;
 pub const UNIFORM_K: f64 = 0.1;
 pub const TEMPERATURE: f64 = 0.1;
 pub const WARMUP_EPISODES: u32 = 2;

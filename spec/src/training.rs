@@ -152,7 +152,7 @@ pub struct PpoSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ContactSamplerSpec {
-    /// Candidates N sampled per decision, 1 to 4096. Default 256.
+    /// Candidates N sampled per decision, 1 to 4096. Default 512.
     #[serde(default)]
     #[schemars(range(min = 1, max = 4096))]
     pub candidates: Option<Sp<u32>>,
