@@ -683,8 +683,6 @@ impl Env {
                 .is_some();
         };
         let gripper = GripperAt::new(context, world_from_palm, q);
-        let near =
-            |pose: &Pose, shape: &dyn rapier3d::parry::shape::Shape| gripper.near(pose, shape);
         let trained_hit = match (&perception.trained.articulation, &self.world.articulation) {
             // The trained parts at the real links' poses (the same joints and link frames).
             (Some(model), Some(handles)) => {
@@ -696,7 +694,7 @@ impl Env {
                         self.world.physics.bodies.get(handle).is_some_and(|body| {
                             let world_from_link = *body.position();
                             link.shapes.iter().any(|(link_from_shape, shape)| {
-                                near(&(world_from_link * *link_from_shape), shape.as_ref())
+                                gripper.near(&(world_from_link * *link_from_shape), shape.as_ref())
                             })
                         })
                     })
@@ -708,7 +706,7 @@ impl Env {
                     .object
                     .iter()
                     .flat_map(|o| o.pieces.iter())
-                    .any(|(piece, _)| near(&tracked, piece.as_ref()))
+                    .any(|(piece, _)| gripper.near(&tracked, piece.as_ref()))
             }
         };
         trained_hit
@@ -718,7 +716,7 @@ impl Env {
                 .iter()
                 .filter(|(_, role)| *role == ColliderRole::Background)
                 .filter_map(|(handle, _)| self.world.physics.colliders.get(*handle))
-                .any(|c| near(c.position(), c.shape()))
+                .any(|c| gripper.near(c.position(), c.shape()))
     }
 
     /// Puts the world where `observed` says: the object (or each link), the palm and the fingers,

@@ -79,7 +79,7 @@ pub struct TrainArgs {
     /// When a training episode ends: always at the horizon with success judged at its last step
     /// (`horizon`, the default: the policy learns to stay in the goal, where every evaluation
     /// judges it), or at the first step in the goal (`success`: the policy learns to get there).
-    #[arg(long, value_enum, default_value_t = EpisodeEndArg::Horizon)]
+    #[arg(long, value_enum, default_value_t = EpisodeEndArg::of(EpisodeEnd::default()))]
     pub episode_end: EpisodeEndArg,
     /// No progress display (by default a live bar on a terminal, a line every 5 s in a log).
     #[arg(long, short)]
@@ -123,6 +123,16 @@ pub const CHECKPOINT_EVAL_EPISODES: usize = 10;
 pub enum EpisodeEndArg {
     Success,
     Horizon,
+}
+
+impl EpisodeEndArg {
+    /// The flag for the runtime's rule (its default is the flag's default).
+    const fn of(end: EpisodeEnd) -> EpisodeEndArg {
+        match end {
+            EpisodeEnd::AtSuccess => EpisodeEndArg::Success,
+            EpisodeEnd::AtHorizon => EpisodeEndArg::Horizon,
+        }
+    }
 }
 
 /// `--time-limit`: a finite number of seconds above zero (a NaN budget would be written into
@@ -370,11 +380,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         threads: None,
         progress: progress.sink(),
         stopping: info.stopping,
-        episode_end: if info.to_horizon {
-            EpisodeEnd::AtHorizon
-        } else {
-            EpisodeEnd::AtSuccess
-        },
+        episode_end: EpisodeEnd::of(info.to_horizon),
     };
     let made = AnyTrainer::start(&config, &info.variant, &run_dir, &options, resume);
     let mut trainer = match made {

@@ -21,6 +21,7 @@ use zerobot_spec::sweep::{
 use zerobot_spec::{Diagnostic, Sp, Span};
 
 use crate::report::render_text;
+use zerobot_runtime::learn::train::EpisodeEnd;
 
 /// Evaluation environments, episodes per environment: the paper's protocol (256 × 10).
 pub const DEFAULT_EVAL_ENVS: u32 = 256;
@@ -73,7 +74,8 @@ pub struct TrainingOverrides {
 }
 
 impl Default for TrainingOverrides {
-    /// The task's own settings, episodes to the horizon (`zerobot train`'s default too).
+    /// The task's own settings, episodes ending as the runtime's default says
+    /// (`EpisodeEnd::default()`, `zerobot train`'s default too).
     fn default() -> Self {
         TrainingOverrides {
             envs: None,
@@ -81,7 +83,7 @@ impl Default for TrainingOverrides {
             contact_every: None,
             stopping: None,
             workspace: None,
-            to_horizon: true,
+            to_horizon: EpisodeEnd::default().to_horizon(),
         }
     }
 }
@@ -226,7 +228,9 @@ impl TrainingOverrides {
             to_horizon: spec
                 .episode_end
                 .as_ref()
-                .is_none_or(|e| e.value == zerobot_spec::sweep::EpisodeEndSpec::Horizon),
+                .map_or(Self::default().to_horizon, |e| {
+                    e.value == zerobot_spec::sweep::EpisodeEndSpec::Horizon
+                }),
         }
     }
 }

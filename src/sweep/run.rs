@@ -332,11 +332,7 @@ pub fn run_cell(
         progress: progress.sink(),
         // The run's own rule (a run begun by an older zerobot keeps the greedy window it ran).
         stopping: info.stopping,
-        episode_end: if info.to_horizon {
-            EpisodeEnd::AtHorizon
-        } else {
-            EpisodeEnd::AtSuccess
-        },
+        episode_end: EpisodeEnd::of(info.to_horizon),
     };
     let resume = run.join("checkpoint").exists();
     let trained_marker = run.join("trained.json");

@@ -167,6 +167,20 @@ pub enum EpisodeEnd {
 }
 
 impl EpisodeEnd {
+    /// From a run's or a sweep cell's `to_horizon` flag.
+    pub fn of(to_horizon: bool) -> EpisodeEnd {
+        if to_horizon {
+            EpisodeEnd::AtHorizon
+        } else {
+            EpisodeEnd::AtSuccess
+        }
+    }
+
+    /// Whether episodes always run to the horizon (the flag `of` reads).
+    pub fn to_horizon(self) -> bool {
+        self == EpisodeEnd::AtHorizon
+    }
+
     /// The success rule of a training env of `config`.
     pub fn judge(self, config: &EnvConfig) -> crate::transfer::Judge {
         match self {
