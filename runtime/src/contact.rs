@@ -21,7 +21,7 @@ use rapier3d::math::{Pose, Rotation, Vector};
 use rapier3d::parry::query::{Ray, RayCast};
 use rapier3d::parry::shape::TriMesh;
 
-use crate::env::{Env, EnvContext};
+use crate::env::{Env, EnvContext, Obstacles};
 use crate::math::SplitMix64;
 use crate::shapes::{AreaSampler, Mesh};
 use crate::state::State;
@@ -148,6 +148,8 @@ impl ContactSampler {
             return sampled;
         }
         let world_from_object = env.perceived_part_pose(context);
+        // Nothing moves during a decision: the obstacles' bounding boxes are computed once.
+        let obstacles = env.perceived_obstacles(context);
         for _ in 0..count {
             sampled.drawn += 1;
             let kind = kinds[(rng.next_u64() % kinds.len() as u64) as usize];
@@ -170,7 +172,7 @@ impl ContactSampler {
             if !in_workspace(context, world_from_tcp.translation) {
                 continue;
             }
-            if gripper_collides(env, context, &world_from_palm, kind) {
+            if gripper_collides(&obstacles, context, &world_from_palm, kind) {
                 continue;
             }
             sampled.candidates.push(Candidate {
@@ -349,7 +351,12 @@ pub fn octree_candidate(
         return None;
     }
     let world_from_palm = world_from_tcp * gripper.palm_from_tcp.inverse();
-    if gripper_collides(env, context, &world_from_palm, kind) {
+    if gripper_collides(
+        &env.perceived_obstacles(context),
+        context,
+        &world_from_palm,
+        kind,
+    ) {
         return None;
     }
     Some(Candidate {
@@ -374,7 +381,7 @@ pub fn frame_from_axes(approach: Vector, closing: Vector) -> Rotation {
 /// Whether the gripper at `world_from_palm`, open or closed as `kind` arrives, comes within the
 /// teleport margin of an object or background collider: the test a teleport makes.
 fn gripper_collides(
-    env: &Env,
+    obstacles: &Obstacles,
     context: &EnvContext,
     world_from_palm: &Pose,
     kind: ContactKind,
@@ -385,7 +392,7 @@ fn gripper_collides(
     } else {
         gripper.closed_value()
     };
-    env.contact_blocked(context, world_from_palm, q)
+    obstacles.blocked(context, world_from_palm, q)
 }
 
 fn in_workspace(context: &EnvContext, p: Vector) -> bool {

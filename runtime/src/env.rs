@@ -1,7 +1,7 @@
 //! One environment: a world, its episode bookkeeping, and the control step (clamped end-effector
 //! delta on the kinematic palm, interpolated over the physics substeps, finger motors ramped).
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use rapier3d::math::{Pose, Rotation, Vector};
 use rapier3d::parry::query;
@@ -18,7 +18,17 @@ use crate::world::{ColliderRole, EnvConfig, Scene, World};
 /// The gripper's collision shapes at one pose, each with its world bounding box widened by the
 /// teleport margin: the test behind a teleport and the contact sampler's filter.
 struct GripperAt {
-    shapes: Vec<(Pose, SharedShape, rapier3d::parry::bounding_volume::Aabb)>,
+    shapes: Vec<GripperShapeAt>,
+}
+
+/// One of the gripper's collision shapes at its world pose: its bounding box widened by the
+/// teleport margin and, for a box, the box itself widened so (the second test, tighter than the
+/// bounding boxes when either shape is turned).
+struct GripperShapeAt {
+    pose: Pose,
+    shape: SharedShape,
+    aabb: rapier3d::parry::bounding_volume::Aabb,
+    widened_box: Option<rapier3d::parry::shape::Cuboid>,
 }
 
 impl GripperAt {
@@ -33,33 +43,108 @@ impl GripperAt {
             .into_iter()
             .map(|(pose, shape)| {
                 let aabb = shape.compute_aabb(&pose).loosened(widen);
-                (pose, shape, aabb)
+                let widened_box = shape.as_cuboid().map(|c| {
+                    rapier3d::parry::shape::Cuboid::new(c.half_extents + Vector::splat(widen))
+                });
+                GripperShapeAt {
+                    pose,
+                    shape,
+                    aabb,
+                    widened_box,
+                }
             })
             .collect();
         GripperAt { shapes }
     }
 
-    /// Whether a gripper shape comes within [`TELEPORT_MARGIN`] of `shape` at `pose`. Boxes first:
-    /// boxes further apart than the margin hold shapes further apart than it. Then parry's
-    /// contact query, whose distance is checked too: its GJK may return the closest points of a
-    /// pair further apart than the prediction asked for (measured: 4–14 mm for a 2 mm margin,
-    /// refusing valid contacts). An unsupported shape pair counts as touching: refusing is the
-    /// safe side.
-    fn near(&self, pose: &Pose, shape: &dyn rapier3d::parry::shape::Shape) -> bool {
-        let aabb = shape.compute_aabb(pose);
-        self.shapes
-            .iter()
-            .any(|(gripper_pose, gripper_shape, gripper_aabb)| {
-                gripper_aabb.intersects(&aabb)
-                    && query::contact(
-                        gripper_pose,
-                        gripper_shape.as_ref(),
-                        pose,
-                        shape,
-                        TELEPORT_MARGIN,
+    /// Whether a gripper shape comes within [`TELEPORT_MARGIN`] of `obstacle`. Boxes first: world
+    /// bounding boxes, then (for a box-shaped gripper part) the part's box widened by the margin
+    /// against the obstacle's own bounding box turned with it; boxes further apart than the
+    /// margin hold shapes further apart than it. The turned boxes pass 42 % of the pairs the
+    /// world boxes pass (slide_bowl's candidates), and they also refuse parry's false alarms:
+    /// its contact query reported ~100 of 330,000 candidates penetrating that its distance
+    /// query puts 5–7 mm apart. Then parry's contact query, whose distance is checked too: its
+    /// GJK may return the closest points of a pair further apart than the prediction asked for
+    /// (measured: 4–14 mm for a 2 mm margin, refusing valid contacts). An unsupported shape pair
+    /// counts as touching: refusing is the safe side.
+    fn near(&self, obstacle: &Obstacle) -> bool {
+        self.shapes.iter().any(|gripper| {
+            gripper.aabb.intersects(&obstacle.aabb)
+                && gripper.widened_box.as_ref().is_none_or(|widened| {
+                    query::intersection_test(
+                        &gripper.pose,
+                        widened,
+                        &obstacle.box_pose,
+                        &obstacle.local_box,
                     )
-                    .map_or(true, |c| c.is_some_and(|c| c.dist <= TELEPORT_MARGIN))
-            })
+                    .map_or(true, |i| i.intersecting)
+                })
+                && query::contact(
+                    &gripper.pose,
+                    gripper.shape.as_ref(),
+                    &obstacle.pose,
+                    obstacle.shape.as_ref(),
+                    TELEPORT_MARGIN,
+                )
+                .map_or(true, |c| c.is_some_and(|c| c.dist <= TELEPORT_MARGIN))
+        })
+    }
+}
+
+/// One shape a teleported gripper must keep clear of, at its pose, with its world bounding box.
+struct Obstacle {
+    pose: Pose,
+    shape: SharedShape,
+    aabb: rapier3d::parry::bounding_volume::Aabb,
+    /// The shape's bounding box in its own frame, as a box at `box_pose`: tighter than `aabb`
+    /// when the shape is turned.
+    local_box: rapier3d::parry::shape::Cuboid,
+    box_pose: Pose,
+    role: ColliderRole,
+}
+
+impl Obstacle {
+    fn new(pose: Pose, shape: SharedShape, role: ColliderRole) -> Obstacle {
+        let aabb = shape.compute_aabb(&pose);
+        let local = shape.compute_local_aabb();
+        Obstacle {
+            pose,
+            local_box: rapier3d::parry::shape::Cuboid::new(local.half_extents()),
+            box_pose: pose * Pose::from_translation(local.center()),
+            shape,
+            aabb,
+            role,
+        }
+    }
+}
+
+/// What a teleport is tested against at one instant, each shape's bounding box computed once:
+/// a contact decision tests hundreds of candidate gripper poses against the same obstacles (the
+/// boxes of convex pieces with hundreds of vertices were a quarter of a training's time when
+/// recomputed per candidate).
+pub struct Obstacles {
+    items: Vec<Obstacle>,
+}
+
+impl Obstacles {
+    /// The role of the first obstacle, in order, within [`TELEPORT_MARGIN`] of the gripper at
+    /// `world_from_palm` with its fingers at `q`.
+    pub fn first_near(
+        &self,
+        context: &EnvContext,
+        world_from_palm: &Pose,
+        q: f32,
+    ) -> Option<ColliderRole> {
+        let gripper = GripperAt::new(context, world_from_palm, q);
+        self.items
+            .iter()
+            .find(|obstacle| gripper.near(obstacle))
+            .map(|obstacle| obstacle.role)
+    }
+
+    /// Whether any obstacle is within [`TELEPORT_MARGIN`] of the gripper there.
+    pub fn blocked(&self, context: &EnvContext, world_from_palm: &Pose, q: f32) -> bool {
+        self.first_near(context, world_from_palm, q).is_some()
     }
 }
 
@@ -105,6 +190,92 @@ pub struct EnvContext {
     /// trained on at its tracked pose. `None`: it perceives the simulated object itself.
     pub perception: Option<Perception>,
     pub judge: Judge,
+    /// The settled start of an episode whose start has no randomness (see [`SettledStart`]),
+    /// filled by the first env that builds it.
+    settled: Arc<OnceLock<SettledStart>>,
+}
+
+/// The physics of a world right after its drop and settle, with the poses it was built from: a
+/// reset without randomisation starts every episode from the same world, so later episodes
+/// clone this one instead of building the bodies and stepping the settle again (the same
+/// world, bit for bit: the clone holds every set the step reads, as [`Snapshot`] does).
+struct SettledStart {
+    world_from_object: Pose,
+    world_from_palm: Pose,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    ccd_solver: CCDSolver,
+    object: Option<RigidBodyHandle>,
+    gripper: crate::gripper::GripperHandles,
+    articulation: Option<crate::articulation::ArticulationHandles>,
+    obstacles: Vec<(ColliderHandle, ColliderRole)>,
+}
+
+impl std::fmt::Debug for SettledStart {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SettledStart")
+            .field("world_from_object", &self.world_from_object)
+            .field("world_from_palm", &self.world_from_palm)
+            .finish_non_exhaustive()
+    }
+}
+
+impl SettledStart {
+    fn of(world: &World, world_from_object: Pose, world_from_palm: Pose) -> SettledStart {
+        let p = &world.physics;
+        SettledStart {
+            world_from_object,
+            world_from_palm,
+            bodies: p.bodies.clone(),
+            colliders: p.colliders.clone(),
+            impulse_joints: p.impulse_joints.clone(),
+            multibody_joints: p.multibody_joints.clone(),
+            islands: p.islands.clone(),
+            broad_phase: p.broad_phase.clone(),
+            narrow_phase: p.narrow_phase.clone(),
+            ccd_solver: p.ccd_solver.clone(),
+            object: world.object,
+            gripper: world.gripper,
+            articulation: world.articulation.clone(),
+            obstacles: world.obstacles.clone(),
+        }
+    }
+
+    /// Whether this start was built from exactly these poses.
+    fn built_from(&self, world_from_object: &Pose, world_from_palm: &Pose) -> bool {
+        let same = |a: &Pose, b: &Pose| {
+            a.translation.to_array() == b.translation.to_array()
+                && a.rotation.to_array() == b.rotation.to_array()
+        };
+        same(&self.world_from_object, world_from_object)
+            && same(&self.world_from_palm, world_from_palm)
+    }
+
+    fn world(&self, scene: &Scene) -> World {
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = scene.gravity;
+        physics.integration_parameters = scene.integration;
+        physics.bodies = self.bodies.clone();
+        physics.colliders = self.colliders.clone();
+        physics.impulse_joints = self.impulse_joints.clone();
+        physics.multibody_joints = self.multibody_joints.clone();
+        physics.islands = self.islands.clone();
+        physics.broad_phase = self.broad_phase.clone();
+        physics.narrow_phase = self.narrow_phase.clone();
+        physics.ccd_solver = self.ccd_solver.clone();
+        World {
+            physics,
+            object: self.object,
+            gripper: self.gripper,
+            articulation: self.articulation.clone(),
+            obstacles: self.obstacles.clone(),
+        }
+    }
 }
 
 impl EnvContext {
@@ -121,6 +292,7 @@ impl EnvContext {
             flow,
             perception: None,
             judge: Judge::AnyStep,
+            settled: Arc::default(),
         })
     }
 
@@ -333,10 +505,34 @@ impl Env {
             pose_from_plan,
         );
         let open = scene.gripper.open_value();
-        let mut world = World::build(scene, world_from_object, world_from_palm, open);
-        for _ in 0..SETTLE_STEPS {
-            world.physics.step();
-        }
+        let settle = || {
+            let mut world = World::build(scene, world_from_object, world_from_palm, open);
+            for _ in 0..SETTLE_STEPS {
+                world.physics.step();
+            }
+            world
+        };
+        // Without randomness every episode starts from the same settled world (the draws above
+        // still advance the episode's stream).
+        let fixed_start = reset.position_xy == [0.0, 0.0] && reset.yaw[0] == reset.yaw[1];
+        let world = match context.settled.get() {
+            Some(start)
+                if fixed_start && start.built_from(&world_from_object, &world_from_palm) =>
+            {
+                start.world(scene)
+            }
+            _ => {
+                let world = settle();
+                if fixed_start {
+                    let _ = context.settled.set(SettledStart::of(
+                        &world,
+                        world_from_object,
+                        world_from_palm,
+                    ));
+                }
+                world
+            }
+        };
         let goals = Goals::of_start(context, &world);
         let mut tracker = SplitMix64::for_stream(rng.state(), TRACKER_STREAM);
         let tracking_error = match &context.perception {
@@ -658,18 +854,29 @@ impl Env {
         world_from_palm: &Pose,
         q: f32,
     ) -> Option<ColliderRole> {
-        let gripper = GripperAt::new(context, world_from_palm, q);
+        self.world_obstacles()
+            .first_near(context, world_from_palm, q)
+    }
+
+    /// The world's colliders a teleport keeps clear of, object colliders first, then the rest
+    /// in their order: what [`Env::first_obstacle_near`] tests.
+    pub fn world_obstacles(&self) -> Obstacles {
         let obstacles = &self.world.obstacles;
         let is_object = |role: &ColliderRole| *role == ColliderRole::Object;
-        // Object colliders first, then the rest, in their order: no copy, no sort.
         let objects = obstacles.iter().filter(|(_, role)| is_object(role));
         let others = obstacles.iter().filter(|(_, role)| !is_object(role));
-        objects.chain(others).find_map(|&(handle, role)| {
-            let collider = self.world.physics.colliders.get(handle)?;
-            gripper
-                .near(collider.position(), collider.shape())
-                .then_some(role)
-        })
+        let items = objects
+            .chain(others)
+            .filter_map(|&(handle, role)| {
+                let collider = self.world.physics.colliders.get(handle)?;
+                Some(Obstacle::new(
+                    *collider.position(),
+                    collider.shared_shape().clone(),
+                    role,
+                ))
+            })
+            .collect();
+        Obstacles { items }
     }
 
     /// Whether the gripper at `world_from_palm` with fingers at `q` comes within the teleport
@@ -677,46 +884,64 @@ impl Env {
     /// world; the trained mesh at its tracked pose and the background in the transfer
     /// evaluation (the real object may still refuse the teleport).
     pub fn contact_blocked(&self, context: &EnvContext, world_from_palm: &Pose, q: f32) -> bool {
+        self.perceived_obstacles(context)
+            .blocked(context, world_from_palm, q)
+    }
+
+    /// What [`Env::contact_blocked`] tests, at this instant: the world's obstacles in its own
+    /// world; in the transfer evaluation the trained parts where the policy perceives them (each
+    /// trained link at the real link's pose, or the trained mesh at its tracked pose), then the
+    /// background.
+    pub fn perceived_obstacles(&self, context: &EnvContext) -> Obstacles {
         let Some(perception) = &context.perception else {
-            return self
-                .first_obstacle_near(context, world_from_palm, q)
-                .is_some();
+            return self.world_obstacles();
         };
-        let gripper = GripperAt::new(context, world_from_palm, q);
-        let trained_hit = match (&perception.trained.articulation, &self.world.articulation) {
+        let mut items = Vec::new();
+        match (&perception.trained.articulation, &self.world.articulation) {
             // The trained parts at the real links' poses (the same joints and link frames).
             (Some(model), Some(handles)) => {
-                model
-                    .links
-                    .iter()
-                    .zip(&handles.links)
-                    .any(|(link, &handle)| {
-                        self.world.physics.bodies.get(handle).is_some_and(|body| {
-                            let world_from_link = *body.position();
-                            link.shapes.iter().any(|(link_from_shape, shape)| {
-                                gripper.near(&(world_from_link * *link_from_shape), shape.as_ref())
-                            })
-                        })
-                    })
+                for (link, &handle) in model.links.iter().zip(&handles.links) {
+                    if let Some(body) = self.world.physics.bodies.get(handle) {
+                        let world_from_link = *body.position();
+                        items.extend(link.shapes.iter().map(|(link_from_shape, shape)| {
+                            Obstacle::new(
+                                world_from_link * *link_from_shape,
+                                shape.clone(),
+                                ColliderRole::Articulation,
+                            )
+                        }));
+                    }
+                }
             }
             _ => {
                 let tracked = self.perceived_part_pose(context);
-                perception
-                    .trained
-                    .object
-                    .iter()
-                    .flat_map(|o| o.pieces.iter())
-                    .any(|(piece, _)| gripper.near(&tracked, piece.as_ref()))
+                items.extend(
+                    perception
+                        .trained
+                        .object
+                        .iter()
+                        .flat_map(|o| o.pieces.iter())
+                        .map(|(piece, _)| {
+                            Obstacle::new(tracked, piece.clone(), ColliderRole::Object)
+                        }),
+                );
             }
-        };
-        trained_hit
-            || self
-                .world
+        }
+        items.extend(
+            self.world
                 .obstacles
                 .iter()
                 .filter(|(_, role)| *role == ColliderRole::Background)
                 .filter_map(|(handle, _)| self.world.physics.colliders.get(*handle))
-                .any(|c| gripper.near(c.position(), c.shape()))
+                .map(|c| {
+                    Obstacle::new(
+                        *c.position(),
+                        c.shared_shape().clone(),
+                        ColliderRole::Background,
+                    )
+                }),
+        );
+        Obstacles { items }
     }
 
     /// Puts the world where `observed` says: the object (or each link), the palm and the fingers,

@@ -304,7 +304,8 @@ impl Scene {
         integration.contact_softness.natural_frequency = 120.0;
         // rapier 0.36 sweeps every fast dynamic body (CCD) whether or not it asked for it; a
         // fingertip moving with the palm is "fast" against its thinnest extent, and each sweep
-        // recomputes each convex piece's centroid from its triangles. Turning CCD off
+        // recomputed each convex piece's centroid from its triangles (the vendored rapier caches
+        // it, docs/runtime.md). Turning CCD off
         // (`max_ccd_substeps = 0`) steps 27 % faster and leaves a scripted push bit-identical,
         // but changes training from the first iteration: kept on until that is measured
         // (docs/benchmarks.md).

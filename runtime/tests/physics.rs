@@ -216,6 +216,39 @@ fn snapshot_and_restore_are_bit_exact() {
     assert_eq!(bits(&first), bits(&second));
 }
 
+/// A reset without randomisation clones the settled world the first episode built: an episode
+/// started so must step exactly as one built and settled afresh, contacts included.
+#[test]
+fn an_episode_started_from_the_settled_start_steps_as_a_freshly_built_one() {
+    let config = common::slide_bowl();
+    let fresh_context = EnvContext::new(&config).expect("scene");
+    let shared_context = EnvContext::new(&config).expect("scene");
+    // The first env of a context builds and settles its world; later ones clone it.
+    let _first = Env::new(&shared_context, 7);
+    let mut cloned = Env::new(&shared_context, 3);
+    let mut fresh = Env::new(&fresh_context, 3);
+    let palm = Pose::from_parts(Vector::new(0.645, 0.0, 0.115), pointing_down());
+    let trace = |env: &mut Env, context: &EnvContext| {
+        env.teleport_gripper(context, palm, false)
+            .expect("free pose");
+        let mut poses = Vec::new();
+        for _ in 0..6 {
+            env.step(context, &moving([-0.02, 0.0, 0.0], true));
+            let p = env.world.object_pose(&context.scene);
+            poses.extend(p.translation.to_array().map(f32::to_bits));
+            poses.extend(p.rotation.to_array().map(f32::to_bits));
+        }
+        poses
+    };
+    let from_clone = trace(&mut cloned, &shared_context);
+    let from_build = trace(&mut fresh, &fresh_context);
+    assert_eq!(from_clone, from_build);
+    // And the push moved the bowl: the traces compare a real contact, not a resting object.
+    let moved = cloned.world.object_pose(&shared_context.scene).translation
+        - fresh_context.scene.world_from_object.translation;
+    assert!(moved.x < -0.03, "moved {moved:?}");
+}
+
 #[test]
 fn nan_action_is_an_error_and_nothing_steps() {
     let mut vec_env = VecEnv::new(&common::slide_bowl(), 2, Some(1)).expect("scene");

@@ -75,10 +75,10 @@ pub fn table() -> StaticBody {
 pub fn sim_config(object: &str, world_from_object: Pose, mass: f64) -> SimConfig {
     let mesh = format!("tasks/assets/objects/{object}/reference.obj");
     SimConfig {
-        physics_dt: 0.005,
-        control_dt: 0.05,
-        substeps: 10,
-        solver_iterations: 4,
+        physics_dt: defaults::PHYSICS_DT,
+        control_dt: defaults::CONTROL_DT,
+        substeps: (defaults::CONTROL_DT / defaults::PHYSICS_DT).round() as u32,
+        solver_iterations: defaults::SOLVER_ITERATIONS,
         gravity: [0.0, 0.0, -9.81],
         object: ObjectBody {
             name: object.into(),
