@@ -202,14 +202,7 @@ pub struct EnvContext {
 struct SettledStart {
     world_from_object: Pose,
     world_from_palm: Pose,
-    bodies: RigidBodySet,
-    colliders: ColliderSet,
-    impulse_joints: ImpulseJointSet,
-    multibody_joints: MultibodyJointSet,
-    islands: IslandManager,
-    broad_phase: BroadPhaseBvh,
-    narrow_phase: NarrowPhase,
-    ccd_solver: CCDSolver,
+    sets: PhysicsSets,
     object: Option<RigidBodyHandle>,
     gripper: crate::gripper::GripperHandles,
     articulation: Option<crate::articulation::ArticulationHandles>,
@@ -227,18 +220,10 @@ impl std::fmt::Debug for SettledStart {
 
 impl SettledStart {
     fn of(world: &World, world_from_object: Pose, world_from_palm: Pose) -> SettledStart {
-        let p = &world.physics;
         SettledStart {
             world_from_object,
             world_from_palm,
-            bodies: p.bodies.clone(),
-            colliders: p.colliders.clone(),
-            impulse_joints: p.impulse_joints.clone(),
-            multibody_joints: p.multibody_joints.clone(),
-            islands: p.islands.clone(),
-            broad_phase: p.broad_phase.clone(),
-            narrow_phase: p.narrow_phase.clone(),
-            ccd_solver: p.ccd_solver.clone(),
+            sets: PhysicsSets::of(&world.physics),
             object: world.object,
             gripper: world.gripper,
             articulation: world.articulation.clone(),
@@ -260,14 +245,7 @@ impl SettledStart {
         let mut physics = PhysicsWorld::new();
         physics.gravity = scene.gravity;
         physics.integration_parameters = scene.integration;
-        physics.bodies = self.bodies.clone();
-        physics.colliders = self.colliders.clone();
-        physics.impulse_joints = self.impulse_joints.clone();
-        physics.multibody_joints = self.multibody_joints.clone();
-        physics.islands = self.islands.clone();
-        physics.broad_phase = self.broad_phase.clone();
-        physics.narrow_phase = self.narrow_phase.clone();
-        physics.ccd_solver = self.ccd_solver.clone();
+        self.sets.put_into(&mut physics);
         World {
             physics,
             object: self.object,
@@ -433,6 +411,14 @@ impl StepOutcome {
 #[derive(Clone)]
 pub struct Snapshot {
     scene: usize,
+    sets: PhysicsSets,
+    episode: Episode,
+}
+
+/// Every set of a rapier world that a step reads or writes (not the pipelines, which hold only
+/// scratch space): what a [`Snapshot`] and a [`SettledStart`] copy.
+#[derive(Clone)]
+struct PhysicsSets {
     bodies: RigidBodySet,
     colliders: ColliderSet,
     impulse_joints: ImpulseJointSet,
@@ -441,7 +427,32 @@ pub struct Snapshot {
     broad_phase: BroadPhaseBvh,
     narrow_phase: NarrowPhase,
     ccd_solver: CCDSolver,
-    episode: Episode,
+}
+
+impl PhysicsSets {
+    fn of(p: &PhysicsWorld) -> PhysicsSets {
+        PhysicsSets {
+            bodies: p.bodies.clone(),
+            colliders: p.colliders.clone(),
+            impulse_joints: p.impulse_joints.clone(),
+            multibody_joints: p.multibody_joints.clone(),
+            islands: p.islands.clone(),
+            broad_phase: p.broad_phase.clone(),
+            narrow_phase: p.narrow_phase.clone(),
+            ccd_solver: p.ccd_solver.clone(),
+        }
+    }
+
+    fn put_into(&self, p: &mut PhysicsWorld) {
+        p.bodies = self.bodies.clone();
+        p.colliders = self.colliders.clone();
+        p.impulse_joints = self.impulse_joints.clone();
+        p.multibody_joints = self.multibody_joints.clone();
+        p.islands = self.islands.clone();
+        p.broad_phase = self.broad_phase.clone();
+        p.narrow_phase = self.narrow_phase.clone();
+        p.ccd_solver = self.ccd_solver.clone();
+    }
 }
 
 pub struct Env {
@@ -1035,17 +1046,9 @@ impl Env {
     }
 
     pub fn snapshot(&self, context: &EnvContext) -> Snapshot {
-        let p = &self.world.physics;
         Snapshot {
             scene: scene_id(&context.scene),
-            bodies: p.bodies.clone(),
-            colliders: p.colliders.clone(),
-            impulse_joints: p.impulse_joints.clone(),
-            multibody_joints: p.multibody_joints.clone(),
-            islands: p.islands.clone(),
-            broad_phase: p.broad_phase.clone(),
-            narrow_phase: p.narrow_phase.clone(),
-            ccd_solver: p.ccd_solver.clone(),
+            sets: PhysicsSets::of(&self.world.physics),
             episode: self.episode,
         }
     }
@@ -1056,15 +1059,7 @@ impl Env {
         if snapshot.scene != scene_id(&context.scene) {
             return Err(EnvError::ForeignSnapshot);
         }
-        let p = &mut self.world.physics;
-        p.bodies = snapshot.bodies.clone();
-        p.colliders = snapshot.colliders.clone();
-        p.impulse_joints = snapshot.impulse_joints.clone();
-        p.multibody_joints = snapshot.multibody_joints.clone();
-        p.islands = snapshot.islands.clone();
-        p.broad_phase = snapshot.broad_phase.clone();
-        p.narrow_phase = snapshot.narrow_phase.clone();
-        p.ccd_solver = snapshot.ccd_solver.clone();
+        snapshot.sets.put_into(&mut self.world.physics);
         self.episode = snapshot.episode;
         Ok(())
     }
