@@ -332,7 +332,7 @@ impl Cell {
 /// or the closing axis's heading (grasp); `None` when the gripper there would collide or leave
 /// the workspace.
 pub fn octree_candidate(
-    env: &Env,
+    obstacles: &Obstacles,
     context: &EnvContext,
     cell: &Cell,
     kind: ContactKind,
@@ -351,12 +351,7 @@ pub fn octree_candidate(
         return None;
     }
     let world_from_palm = world_from_tcp * gripper.palm_from_tcp.inverse();
-    if gripper_collides(
-        &env.perceived_obstacles(context),
-        context,
-        &world_from_palm,
-        kind,
-    ) {
+    if gripper_collides(obstacles, context, &world_from_palm, kind) {
         return None;
     }
     Some(Candidate {

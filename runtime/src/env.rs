@@ -890,19 +890,11 @@ impl Env {
         Obstacles { items }
     }
 
-    /// Whether the gripper at `world_from_palm` with fingers at `q` comes within the teleport
-    /// margin of what the policy believes is there: the object and the background in its own
-    /// world; the trained mesh at its tracked pose and the background in the transfer
-    /// evaluation (the real object may still refuse the teleport).
-    pub fn contact_blocked(&self, context: &EnvContext, world_from_palm: &Pose, q: f32) -> bool {
-        self.perceived_obstacles(context)
-            .blocked(context, world_from_palm, q)
-    }
-
-    /// What [`Env::contact_blocked`] tests, at this instant: the world's obstacles in its own
-    /// world; in the transfer evaluation the trained parts where the policy perceives them (each
-    /// trained link at the real link's pose, or the trained mesh at its tracked pose), then the
-    /// background.
+    /// What the policy believes is there, at this instant, for the contact filter
+    /// ([`Obstacles::blocked`]): the world's obstacles in its own world; in the transfer
+    /// evaluation the trained parts where the policy perceives them (each trained link at the
+    /// real link's pose, or the trained mesh at its tracked pose), then the background (the real
+    /// object may still refuse the teleport).
     pub fn perceived_obstacles(&self, context: &EnvContext) -> Obstacles {
         let Some(perception) = &context.perception else {
             return self.world_obstacles();

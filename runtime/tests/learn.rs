@@ -405,7 +405,13 @@ fn octree_cells_tile_their_parent_and_their_candidates_are_collision_free() {
             .find(|c| c.min.cmple(target).all() && target.cmplt(c.max).all())
             .expect("an octant holds the target");
         for kind in [ContactKind::Push, ContactKind::Grasp] {
-            let Some(c) = octree_candidate(&env, &context, &cell, kind, 0.3) else {
+            let Some(c) = octree_candidate(
+                &env.perceived_obstacles(&context),
+                &context,
+                &cell,
+                kind,
+                0.3,
+            ) else {
                 continue;
             };
             valid += 1;
@@ -436,7 +442,13 @@ fn octree_cells_tile_their_parent_and_their_candidates_are_collision_free() {
         max: Vector::new(0.3, 0.05, 0.0),
     };
     assert_eq!(
-        octree_candidate(&env, &context, &in_table, ContactKind::Push, 0.0),
+        octree_candidate(
+            &env.perceived_obstacles(&context),
+            &context,
+            &in_table,
+            ContactKind::Push,
+            0.0,
+        ),
         None
     );
 }

@@ -611,10 +611,12 @@ fn choose_octree_contacts(
             let base = env.state_values(context);
             let mut found = Vec::new();
             let mut states = Vec::new();
+            // The eight octants are tested against the same obstacles.
+            let obstacles = env.perceived_obstacles(context);
             for child in cell.children() {
                 let kind = kinds[(stream.next_u64() % kinds.len() as u64) as usize];
                 let angle = stream.uniform(-std::f64::consts::PI, std::f64::consts::PI) as f32;
-                if let Some(c) = octree_candidate(env, context, &child, kind, angle) {
+                if let Some(c) = octree_candidate(&obstacles, context, &child, kind, angle) {
                     states.push(
                         acting
                             .observations
