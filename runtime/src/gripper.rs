@@ -31,6 +31,9 @@ pub const FINGER_DAMPING: f32 = 50.0;
 /// How far past the closed limit the closing target goes: the motor keeps squeezing (at the force
 /// cap) on an object instead of reaching its target and relaxing.
 pub const SQUEEZE_OVERSHOOT: f32 = 0.01;
+/// How far short of closed both fingers must have stopped, under a close command, for the
+/// gripper to count as holding something ([`GripperModel::holds`]).
+pub const HOLD_GAP: f32 = 1e-3;
 /// The fingers' simulated mass, at least: a real finger's 20 g sit behind a stiff gearbox (its
 /// reflected inertia is far larger), and rapier's soft contacts scale with the bodies' masses: at
 /// 20 g a 70 N squeeze pushes a finger 1 cm into the object, at 200 g about 1 mm.
@@ -348,6 +351,36 @@ impl GripperModel {
                     .set_motor_position(JointAxis::LinX, q, FINGER_STIFFNESS, FINGER_DAMPING);
             }
         }
+    }
+
+    /// Whether the fingers hold something: commanded closed, and both stopped more than
+    /// [`HOLD_GAP`] short of closed.
+    pub fn holds(
+        &self,
+        world: &PhysicsWorld,
+        handles: &GripperHandles,
+        command: &GripperCommand,
+    ) -> bool {
+        command.closed
+            && self
+                .finger_values(world, handles)
+                .iter()
+                .all(|&q| q > self.closed_value() + HOLD_GAP)
+    }
+
+    /// Sets the solver for the next physics step: friction in rapier's biased (position-
+    /// correcting) pass while the fingers hold something, else rapier's default (friction only
+    /// in the relax pass, which is cheaper). Without it a squeeze locks a preload in: the
+    /// frictionless position corrections let a clamped can slip about 1 mm into the table and
+    /// the relax pass's friction then holds it there, pressed down with ~60 N (30 times its
+    /// weight). docs/runtime.md, "A squeeze that pressed the object into the table".
+    pub fn set_solver_for_grasp(
+        &self,
+        world: &mut PhysicsWorld,
+        handles: &GripperHandles,
+        command: &GripperCommand,
+    ) {
+        world.integration_parameters.friction_in_bias_pass = self.holds(world, handles, command);
     }
 
     /// The current opening of each finger (joint values, metres).

@@ -90,6 +90,63 @@ fn grasped_can_lifts_ten_centimetres_without_slipping() {
     );
 }
 
+/// The vertical force (N) the background (the table) puts on the object, from the last physics
+/// step's contact impulses.
+fn support_force(vec_env: &VecEnv) -> f32 {
+    let env = vec_env.env(0).expect("env");
+    let physics = &env.world.physics;
+    let object = env.world.object.expect("object");
+    let dt = physics.integration_parameters.dt;
+    let mut impulse = 0.0;
+    for &collider in physics.bodies[object].colliders() {
+        for pair in physics.narrow_phase.contact_pairs_with(collider) {
+            let other = if pair.collider1 == collider {
+                pair.collider2
+            } else {
+                pair.collider1
+            };
+            if physics.colliders[other].parent().is_none() {
+                // `total_impulse` is the impulse on collider 1.
+                let sign = if pair.collider1 == collider {
+                    1.0
+                } else {
+                    -1.0
+                };
+                impulse += sign * pair.total_impulse().z;
+            }
+        }
+    }
+    impulse / dt
+}
+
+#[test]
+fn squeezing_a_resting_can_leaves_it_on_the_table_with_its_weight() {
+    let mut vec_env = VecEnv::new(&common::can_upright(), 1, Some(1)).expect("scene");
+    run(&mut vec_env, hold(false), 4);
+    let resting = vec_env.object_pose(0).expect("pose").translation;
+    let weight = {
+        let env = vec_env.env(0).expect("env");
+        env.world.physics.bodies[env.world.object.expect("object")].mass() * 9.81
+    };
+    let palm = Pose::from_parts(Vector::new(resting.x, 0.0, 0.175), pointing_down());
+    vec_env.teleport_gripper(0, palm, true).expect("free pose");
+    run(&mut vec_env, hold(true), 20);
+    let squeezed = vec_env.object_pose(0).expect("pose").translation;
+    let support = support_force(&vec_env);
+    // A squeeze is horizontal: it neither pushes the can into the table nor lifts it off. With
+    // rapier's frictionless position correction the fingers pressed it 1.1 mm into the table,
+    // held there with ~60 N (gripper::GripperModel::set_solver_for_grasp).
+    assert!(
+        (squeezed.z - resting.z).abs() < 5e-4,
+        "the can moved {:.2} mm vertically under the squeeze",
+        (squeezed.z - resting.z) * 1e3
+    );
+    assert!(
+        support < 5.0 * weight,
+        "the table holds the squeezed can with {support:.1} N, its weight is {weight:.1} N"
+    );
+}
+
 #[test]
 fn microwave_door_opens_when_its_handle_is_pulled_and_stops_at_its_limit() {
     let context = EnvContext::new(&common::open_microwave()).expect("scene");
