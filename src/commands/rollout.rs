@@ -113,7 +113,7 @@ pub fn record_run(
         observer: &mut recorder,
         observed_rounds: record.rounds.max(1),
         on_round: &mut on_round,
-        give_up_below: None,
+        sequential: None,
     };
     let result = evaluate_learned(&mut learner, &learned, spec, &mut hooks);
     progress.finish();

@@ -70,7 +70,9 @@ pub struct TrainArgs {
     /// episodes, not counted in the wall clock). A resumed run keeps its own rule.
     #[arg(long, value_enum, default_value_t = StoppingArg::Confirmed)]
     pub stopping: StoppingArg,
-    /// Episodes of the confirmation (`--stopping confirmed`).
+    /// Episodes of the confirmation (`--stopping confirmed`), at most: it is sequential and
+    /// stops from 128 episodes on once its 3-sigma Wilson interval lies wholly above or below
+    /// the threshold.
     #[arg(long, default_value_t = CONFIRM_EPISODES, value_parser = episodes_flag)]
     pub confirm_episodes: usize,
     /// Where the plan and its assets are built. Default: build/<task name>.
@@ -695,7 +697,7 @@ pub fn evaluate_run_with(
         observer: &mut Unobserved,
         observed_rounds: 0,
         on_round: &mut on_round,
-        give_up_below: None,
+        sequential: None,
     };
     let result = evaluate_learned(&mut learner, &learned, spec, &mut hooks);
     progress.finish();

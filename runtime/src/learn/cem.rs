@@ -384,7 +384,7 @@ impl Iterate for CemTrainer {
         envs: Option<usize>,
         rounds: usize,
         seed: u64,
-        give_up_below: Option<f64>,
+        sequential: Option<f64>,
     ) -> Result<EvalResult, TrainError> {
         let envs = envs.unwrap_or(self.learner.num_envs());
         let mut learner = fresh_learner(&self.config, envs, self.learner.vec_env.threads())?;
@@ -393,7 +393,7 @@ impl Iterate for CemTrainer {
             &self.state.mean,
             rounds.max(1),
             seed,
-            &mut EvalHooks::quiet(give_up_below),
+            &mut EvalHooks::quiet(sequential),
         )?)
     }
 

@@ -47,16 +47,30 @@ pub fn wilson_interval_z(successes: usize, n: usize, z: f64) -> (f64, f64) {
     ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
-/// A sequential evaluation gives up only once it has at least this many episodes.
-pub const GIVE_UP_AFTER: usize = 128;
-/// ... and the upper end of their Wilson interval at this z is below the threshold: a policy
-/// whose true rate is at the threshold is given up on at one look with probability about
-/// 0.13 % (one-sided 3 sigma), so an evaluation that would have passed is almost never cut.
-pub const GIVE_UP_Z: f64 = 3.0;
+/// A sequential evaluation stops early only once it has at least this many episodes.
+pub const DECIDE_AFTER: usize = 128;
+/// ... and the Wilson interval of its episodes at this z lies wholly on one side of the
+/// threshold: a policy whose true rate is at the threshold is given up on, or accepted, at one
+/// look with probability about 0.13 % each (one-sided 3 sigma), so an early stop almost never
+/// decides otherwise than all the episodes would have.
+pub const DECIDE_Z: f64 = 3.0;
 
-/// Whether `successes` of `n` episodes put `threshold` out of reach (see [`GIVE_UP_Z`]).
+/// Whether `successes` of `n` episodes put `threshold` out of reach: the upper end of their
+/// Wilson interval at [`DECIDE_Z`] is below it.
 pub fn out_of_reach(successes: usize, n: usize, threshold: f64) -> bool {
-    n >= GIVE_UP_AFTER && wilson_interval_z(successes, n, GIVE_UP_Z).1 < threshold
+    n >= DECIDE_AFTER && wilson_interval_z(successes, n, DECIDE_Z).1 < threshold
+}
+
+/// Whether `successes` of `n` episodes already assure `threshold`: the lower end of their
+/// Wilson interval at [`DECIDE_Z`] is at or above it.
+pub fn assured(successes: usize, n: usize, threshold: f64) -> bool {
+    n >= DECIDE_AFTER && wilson_interval_z(successes, n, DECIDE_Z).0 >= threshold
+}
+
+/// Whether a sequential evaluation against `threshold` is decided after `successes` of `n`
+/// episodes, one way ([`assured`]) or the other ([`out_of_reach`]).
+pub fn decided(successes: usize, n: usize, threshold: f64) -> bool {
+    out_of_reach(successes, n, threshold) || assured(successes, n, threshold)
 }
 
 /// `episodes` rounds of one episode per env of `learner`.
@@ -84,10 +98,11 @@ pub struct EvalHooks<'a> {
     pub observer: &'a mut dyn EpisodeObserver,
     pub observed_rounds: usize,
     pub on_round: &'a mut dyn FnMut(usize, &EvalResult),
-    /// `Some(threshold)`: a sequential evaluation, which stops after the round that puts
-    /// `threshold` [`out_of_reach`] (the stopping rule's confirmation: a failing policy costs a
-    /// quarter of the episodes). `None`: every round runs (the final evaluation).
-    pub give_up_below: Option<f64>,
+    /// `Some(threshold)`: a sequential evaluation, which stops after the round that
+    /// [`decided`] it against `threshold` (the stopping rule's confirmation: a failing policy
+    /// costs a quarter of the episodes, a clearly passing one three eighths). `None`: every
+    /// round runs (the final evaluation).
+    pub sequential: Option<f64>,
 }
 
 impl EvalHooks<'_> {
@@ -101,19 +116,19 @@ impl EvalHooks<'_> {
         returns: f64,
     ) -> bool {
         (self.on_round)(round, &result_of(successes, total, returns));
-        self.give_up_below
-            .is_some_and(|t| out_of_reach(successes, total, t))
+        self.sequential
+            .is_some_and(|t| decided(successes, total, t))
     }
 }
 
 impl EvalHooks<'static> {
     /// No observer, no progress (both zero-sized: nothing is allocated, nothing leaks).
-    pub fn quiet(give_up_below: Option<f64>) -> EvalHooks<'static> {
+    pub fn quiet(sequential: Option<f64>) -> EvalHooks<'static> {
         EvalHooks {
             observer: Box::leak(Box::new(Unobserved)),
             observed_rounds: 0,
             on_round: Box::leak(Box::new(|_: usize, _: &EvalResult| {})),
-            give_up_below,
+            sequential,
         }
     }
 }
@@ -201,41 +216,61 @@ mod tests {
         assert!(low == 0.0 && high < 0.002);
     }
 
-    #[test]
-    fn a_confirmation_that_would_pass_is_almost_never_cut_and_a_poor_policy_soon_is() {
-        // 20,000 confirmations of 8 rounds of 64 episodes, each episode a success with
-        // probability p: whether the whole 512 would pass 0.8, and whether the stopping rule's
-        // give-up (at any round) cut it.
-        let confirm = |p: f64, rng: &mut SplitMix64| -> (bool, Option<usize>) {
-            let (mut successes, mut cut) = (0, None);
-            for round in 1..=8 {
-                successes += (0..64).filter(|_| rng.next_f64() < p).count();
-                if cut.is_none() && out_of_reach(successes, round * 64, 0.8) {
-                    cut = Some(round * 64);
+    /// 20,000 confirmations of 8 rounds of 64 episodes, each episode a success with probability
+    /// `p`: whether all 512 would pass 0.8, and the episodes after which the sequential rule
+    /// stopped it (`None`: it ran all 8 rounds), with its own verdict.
+    fn confirmations(p: f64, rng: &mut SplitMix64) -> Vec<(bool, Option<usize>, bool)> {
+        (0..20_000)
+            .map(|_| {
+                let (mut successes, mut stop) = (0, None);
+                for round in 1..=8 {
+                    successes += (0..64).filter(|_| rng.next_f64() < p).count();
+                    if stop.is_none() && decided(successes, round * 64, 0.8) {
+                        stop = Some((round * 64, assured(successes, round * 64, 0.8)));
+                    }
                 }
-            }
-            (successes as f64 / 512.0 >= 0.8, cut)
-        };
+                let full = successes as f64 / 512.0 >= 0.8;
+                (full, stop.map(|s| s.0), stop.map_or(full, |s| s.1))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_sequential_confirmation_almost_never_decides_otherwise_than_all_its_episodes() {
         let mut rng = SplitMix64::new(7);
-        let runs: Vec<(bool, Option<usize>)> =
-            (0..20_000).map(|_| confirm(0.8, &mut rng)).collect();
-        let would_pass: Vec<_> = runs.iter().filter(|r| r.0).collect();
-        let cut = would_pass.iter().filter(|r| r.1.is_some()).count();
-        assert!(would_pass.len() > 8_000, "{}", would_pass.len());
+        for p in [0.74, 0.78, 0.8, 0.82, 0.86] {
+            let runs = confirmations(p, &mut rng);
+            let differ = runs.iter().filter(|r| r.0 != r.2).count();
+            assert!(
+                differ < 20,
+                "at p = {p}, {differ} of 20,000 early stops decided otherwise than 512 episodes"
+            );
+        }
+    }
+
+    #[test]
+    fn a_poor_policy_is_soon_refused_and_a_clearly_good_one_soon_accepted() {
+        let mut rng = SplitMix64::new(11);
+        let mean_episodes = |runs: &[(bool, Option<usize>, bool)]| {
+            runs.iter().map(|r| r.1.unwrap_or(512)).sum::<usize>() as f64 / runs.len() as f64
+        };
+        let poor = confirmations(0.6, &mut rng);
+        assert!(poor.iter().all(|r| !r.2));
+        let episodes = mean_episodes(&poor);
+        assert!(episodes < 140.0, "a 60 % policy costs {episodes} episodes");
+        let good = confirmations(0.9, &mut rng);
+        assert!(good.iter().filter(|r| r.2).count() > 19_900);
+        let episodes = mean_episodes(&good);
+        assert!(episodes < 240.0, "a 90 % policy costs {episodes} episodes");
+        // At the threshold itself, neither way early: nearly all run to the end.
+        let even = confirmations(0.8, &mut rng);
+        let stopped = even.iter().filter(|r| r.1.is_some()).count();
         assert!(
-            (cut as f64) < 0.001 * would_pass.len() as f64,
-            "{cut} of {} passing confirmations cut",
-            would_pass.len()
-        );
-        let runs: Vec<(bool, Option<usize>)> =
-            (0..20_000).map(|_| confirm(0.6, &mut rng)).collect();
-        let episodes = runs.iter().map(|r| r.1.unwrap_or(512)).sum::<usize>() as f64 / 20_000.0;
-        assert!(runs.iter().all(|r| !r.0));
-        assert!(
-            episodes < 140.0,
-            "a 60 % policy costs {episodes} episodes on average"
+            stopped < 400,
+            "{stopped} of 20,000 stopped early at p = 0.8"
         );
         // Never before the first 128 episodes, whatever they are.
-        assert!(!out_of_reach(0, 64, 0.8) && out_of_reach(0, 128, 0.8));
+        assert!(!decided(0, 64, 0.8) && !decided(64, 64, 0.8));
+        assert!(out_of_reach(0, 128, 0.8) && assured(128, 128, 0.8));
     }
 }

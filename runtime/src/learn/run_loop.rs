@@ -55,14 +55,14 @@ pub(crate) trait Iterate {
     fn window(&self) -> Option<(f64, usize)>;
     /// `rounds` greedy episodes on each of `envs` fresh envs (the training's count when `None`)
     /// from the evaluation seeds of `seed`, success judged at the episode's end (as the final
-    /// evaluation judges); with `give_up_below`, sequential: it stops after the round that puts
-    /// that rate out of reach ([`crate::learn::eval::out_of_reach`]). Not counted in `wall_s`.
+    /// evaluation judges); with `sequential` (a threshold), it stops after the round that
+    /// decides the rate against it ([`crate::learn::eval::decided`]). Not counted in `wall_s`.
     fn fresh_evaluation(
         &mut self,
         envs: Option<usize>,
         rounds: usize,
         seed: u64,
-        give_up_below: Option<f64>,
+        sequential: Option<f64>,
     ) -> Result<EvalResult, TrainError>;
     /// Adds `seconds` to the training's wall clock.
     fn add_wall_s(&mut self, seconds: f64);
@@ -232,7 +232,7 @@ pub(crate) fn run_loop(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learn::eval::{out_of_reach, result_of};
+    use crate::learn::eval::{decided, result_of};
     use crate::learn::train::EVAL_WINDOW;
     use crate::transfer::Judge;
 
@@ -297,18 +297,17 @@ mod tests {
             envs: Option<usize>,
             rounds: usize,
             seed: u64,
-            give_up_below: Option<f64>,
+            sequential: Option<f64>,
         ) -> Result<EvalResult, TrainError> {
             self.fresh_calls.push((envs, rounds, seed));
-            // Round by round, as the evaluation runs: a sequential one stops once the threshold
-            // is out of reach.
+            // Round by round, as the evaluation runs: a sequential one stops once it is decided.
             let per_round = envs.unwrap_or(64);
             let mut result = result_of(0, 0, 0.0);
             for round in 1..=rounds {
                 let n = round * per_round;
                 let successes = (self.fresh * n as f64).round() as usize;
                 result = result_of(successes, n, 0.0);
-                if give_up_below.is_some_and(|t| out_of_reach(successes, n, t)) {
+                if sequential.is_some_and(|t| decided(successes, n, t)) {
                     break;
                 }
             }
@@ -441,8 +440,8 @@ mod tests {
         let outcome = run_loop(&mut trainer, &options(rule, 100)).unwrap();
         assert!(outcome.reached_threshold);
         assert_eq!(outcome.iterations, 20);
-        // 500 episodes on 64 envs: 8 rounds (512 episodes), all of them run: 81 % never puts
-        // 80 % out of reach.
+        // 500 episodes on 64 envs: 8 rounds (512 episodes), all of them run: 81 % neither puts
+        // 80 % out of reach nor assures it.
         assert_eq!(trainer.fresh_calls, vec![(None, 8, CONFIRM_SEED + 20)]);
         assert_eq!(trainer.record.confirmed_episodes, Some(512));
         assert_eq!(outcome.success_rate, trainer.record.confirmed.unwrap());
@@ -451,6 +450,18 @@ mod tests {
         let again = run_loop(&mut trainer, &options(rule, 100)).unwrap();
         assert!(again.reached_threshold);
         assert_eq!(again.iterations, 20);
+    }
+
+    #[test]
+    fn a_clearly_passing_confirmation_stops_once_its_pass_is_assured() {
+        let mut trainer = Scripted::new(&[0.5, 0.82], 0.95);
+        let rule = Stopping::Confirmed { episodes: 512 };
+        let outcome = run_loop(&mut trainer, &options(rule, 100)).unwrap();
+        assert!(outcome.reached_threshold);
+        assert_eq!(outcome.iterations, 20);
+        // 122 of 128: the Wilson interval at 3 sigma, [0.857, 0.984], is above 80 %.
+        assert_eq!(trainer.record.confirmed_episodes, Some(128));
+        assert_eq!(outcome.success_rate, trainer.record.confirmed.unwrap());
     }
 
     #[test]

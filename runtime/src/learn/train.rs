@@ -683,7 +683,8 @@ impl Trainer {
 
     /// `rounds` greedy episodes on each of `envs` fresh envs (the training's count when `None`)
     /// from the evaluation seeds of `seed`: argmax contacts and mean actions, success judged at
-    /// the episode's end; with `give_up_below`, it stops once that rate is out of reach. Not
+    /// the episode's end; with `sequential` (a threshold), it stops once the rate is decided
+    /// against it ([`crate::learn::eval::decided`]). Not
     /// counted in `wall_s` (the paper's checkpoint evaluation, and the default rule's
     /// confirmation, whose time the loop adds).
     pub fn fresh_evaluation(
@@ -691,7 +692,7 @@ impl Trainer {
         envs: Option<usize>,
         rounds: usize,
         seed: u64,
-        give_up_below: Option<f64>,
+        sequential: Option<f64>,
     ) -> Result<crate::learn::eval::EvalResult, TrainError> {
         let envs = envs.unwrap_or(self.learner.num_envs());
         let threads = self.learner.vec_env.threads();
@@ -703,7 +704,7 @@ impl Trainer {
             &self.state.observations,
             rounds.max(1),
             seed,
-            &mut crate::learn::eval::EvalHooks::quiet(give_up_below),
+            &mut crate::learn::eval::EvalHooks::quiet(sequential),
         )?)
     }
 
@@ -748,9 +749,9 @@ impl Iterate for Trainer {
         envs: Option<usize>,
         rounds: usize,
         seed: u64,
-        give_up_below: Option<f64>,
+        sequential: Option<f64>,
     ) -> Result<crate::learn::eval::EvalResult, TrainError> {
-        Trainer::fresh_evaluation(self, envs, rounds, seed, give_up_below)
+        Trainer::fresh_evaluation(self, envs, rounds, seed, sequential)
     }
 
     fn add_wall_s(&mut self, seconds: f64) {
