@@ -9,7 +9,7 @@
 //! itself), runs each for one episode from the same initial state (one seed per iteration, so the
 //! members are ranked on equal terms, and a new one every iteration, so the mean is fitted to the
 //! randomisation over the run), and refits the Gaussian to the `elites` with the highest
-//! returns. Every [`EVAL_EVERY`](crate::learn::train::EVAL_EVERY) iterations the mean sequence is run open loop from the
+//! returns. Every [`Stopping::eval_every`](crate::learn::train::Stopping::eval_every) iterations the mean sequence is run open loop from the
 //! evaluation seeds, and the run stops by the same rule as PPO's ([`crate::learn::run_loop`]:
 //! by default the last [`EVAL_WINDOW`] of those episodes pass the task's success threshold and
 //! a confirmation on fresh seeds passes too), at the time limit, or after `iterations`.

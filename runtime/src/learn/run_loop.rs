@@ -4,7 +4,8 @@
 //! `checkpoint_every` iterations, on reaching the threshold, and at the end.
 //!
 //! The stopping rules ([`Stopping`]) live here, the same for every trainer. Every
-//! [`EVAL_EVERY`] iterations the rule's evaluation runs:
+//! [`Stopping::eval_every`] iterations (5 under the window rules, 10 under the paper's) the
+//! rule's evaluation runs:
 //! - `GreedyWindow`: one greedy episode per training env; the run stops when the last
 //!   [`EVAL_WINDOW`](crate::learn::train::EVAL_WINDOW) such episodes pass the threshold;
 //! - `Confirmed` (the default): the same window, and when it passes, a confirmation of at least
@@ -21,8 +22,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::learn::eval::EvalResult;
 use crate::learn::train::{
-    EVAL_EVERY, IterationMetrics, IterationProgress, ProgressDetail, Stopping, TrainError,
-    TrainOptions, TrainOutcome, io, open_metrics,
+    IterationMetrics, IterationProgress, ProgressDetail, Stopping, TrainError, TrainOptions,
+    TrainOutcome, io, open_metrics,
 };
 use crate::world::EnvConfig;
 
@@ -195,7 +196,7 @@ pub(crate) fn run_loop(
             break;
         }
         let mut m = trainer.iterate_once(options)?;
-        if m.iteration.is_multiple_of(EVAL_EVERY) {
+        if m.iteration.is_multiple_of(stopping.eval_every()) {
             evaluate_rule(trainer, stopping, threshold, &mut m)?;
             reached = passed(trainer, stopping, threshold);
         }
@@ -284,7 +285,8 @@ mod tests {
         }
         fn window_evaluation(&mut self, judge: Judge) -> Result<f64, TrainError> {
             self.window_judges.push(judge);
-            let at = (self.iteration / EVAL_EVERY) as usize - 1;
+            // The n-th window evaluation reads the n-th scripted rate.
+            let at = self.window_judges.len() - 1;
             let rate = self.windows[at.min(self.windows.len() - 1)];
             self.window = Some(rate);
             Ok(rate)
@@ -375,7 +377,7 @@ mod tests {
         let mut lenient = Scripted::new(&windows, 0.625);
         let outcome = run_loop(&mut lenient, &options(Stopping::GreedyWindow, 40)).unwrap();
         assert!(outcome.reached_threshold);
-        assert_eq!(outcome.iterations, 10, "stops at the first window pass");
+        assert_eq!(outcome.iterations, 5, "stops at the first window pass");
         assert!(lenient.fresh_calls.is_empty());
         assert_eq!(
             lenient.window_judges,
@@ -388,15 +390,15 @@ mod tests {
         let outcome = run_loop(&mut honest, &options(rule, 40)).unwrap();
         assert!(!outcome.reached_threshold, "{outcome:?}");
         assert_eq!(outcome.iterations, 40);
-        // One confirmation per window pass (iterations 10 and 30), 8 rounds of 64 envs each,
-        // on seeds never used twice.
+        // A window evaluation every 5 iterations; one confirmation per window pass (iterations
+        // 5 and 15), 8 rounds of 64 envs each, on seeds never used twice.
         assert_eq!(
             honest.fresh_calls,
-            vec![(None, 8, CONFIRM_SEED + 10), (None, 8, CONFIRM_SEED + 30)]
+            vec![(None, 8, CONFIRM_SEED + 5), (None, 8, CONFIRM_SEED + 15)]
         );
         // Judged as the confirmation judges: at the end, after the settle.
         assert!(
-            honest.window_judges.len() == 4,
+            honest.window_judges.len() == 8,
             "{:?}",
             honest.window_judges
         );
@@ -418,18 +420,23 @@ mod tests {
         let header = metrics_header();
         let rows = metrics_rows(&honest);
         let column = |name: &str| header.iter().position(|h| h == name).unwrap();
-        let row10 = &rows[10];
-        assert_eq!(row10[column("stopping_rule")], "confirmed");
-        assert_eq!(row10[column("eval_success_rate")], "0.8500");
-        assert_eq!(row10[column("confirm_success_rate")], "0.6250");
-        assert_eq!(row10[column("stopping_episodes")], "128");
-        let row20 = &rows[20];
+        let row5 = &rows[5];
+        assert_eq!(row5[column("stopping_rule")], "confirmed");
+        assert_eq!(row5[column("eval_success_rate")], "0.8500");
+        assert_eq!(row5[column("confirm_success_rate")], "0.6250");
+        assert_eq!(row5[column("stopping_episodes")], "128");
         assert_eq!(
-            row20[column("confirm_success_rate")],
+            rows[6][column("stopping_rule")],
+            "",
+            "no evaluation between"
+        );
+        let row10 = &rows[10];
+        assert_eq!(
+            row10[column("confirm_success_rate")],
             "",
             "no pass, no confirmation"
         );
-        assert_eq!(row20[column("stopping_episodes")], EVAL_WINDOW.to_string());
+        assert_eq!(row10[column("stopping_episodes")], EVAL_WINDOW.to_string());
         assert!(rows.iter().all(|r| r.len() == header.len()));
     }
 
@@ -439,17 +446,17 @@ mod tests {
         let rule = Stopping::Confirmed { episodes: 500 };
         let outcome = run_loop(&mut trainer, &options(rule, 100)).unwrap();
         assert!(outcome.reached_threshold);
-        assert_eq!(outcome.iterations, 20);
+        assert_eq!(outcome.iterations, 10);
         // 500 episodes on 64 envs: 8 rounds (512 episodes), all of them run: 81 % neither puts
         // 80 % out of reach nor assures it.
-        assert_eq!(trainer.fresh_calls, vec![(None, 8, CONFIRM_SEED + 20)]);
+        assert_eq!(trainer.fresh_calls, vec![(None, 8, CONFIRM_SEED + 10)]);
         assert_eq!(trainer.record.confirmed_episodes, Some(512));
         assert_eq!(outcome.success_rate, trainer.record.confirmed.unwrap());
-        assert!(outcome.wall_s >= 20.0);
+        assert!(outcome.wall_s >= 10.0);
         // A resumed run that had passed stays passed: no further iteration.
         let again = run_loop(&mut trainer, &options(rule, 100)).unwrap();
         assert!(again.reached_threshold);
-        assert_eq!(again.iterations, 20);
+        assert_eq!(again.iterations, 10);
     }
 
     #[test]
@@ -458,7 +465,7 @@ mod tests {
         let rule = Stopping::Confirmed { episodes: 512 };
         let outcome = run_loop(&mut trainer, &options(rule, 100)).unwrap();
         assert!(outcome.reached_threshold);
-        assert_eq!(outcome.iterations, 20);
+        assert_eq!(outcome.iterations, 10);
         // 122 of 128: the Wilson interval at 3 sigma, [0.857, 0.984], is above 80 %.
         assert_eq!(trainer.record.confirmed_episodes, Some(128));
         assert_eq!(outcome.success_rate, trainer.record.confirmed.unwrap());

@@ -193,7 +193,7 @@ impl EpisodeEnd {
     }
 }
 
-/// What success rate the stopping rule reads, every [`EVAL_EVERY`] iterations (the rules
+/// What success rate the stopping rule reads, every [`Stopping::eval_every`] iterations (the rules
 /// are applied in [`crate::learn::run_loop`]). As `run.json` keeps it:
 /// `{"rule": "confirmed", "episodes": 512}`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -224,6 +224,14 @@ impl Default for Stopping {
 }
 
 impl Stopping {
+    /// Every how many iterations the rule's evaluation runs.
+    pub const fn eval_every(self) -> u64 {
+        match self {
+            Stopping::GreedyWindow | Stopping::Confirmed { .. } => WINDOW_EVAL_EVERY,
+            Stopping::CheckpointEval { .. } => CHECKPOINT_EVAL_EVERY,
+        }
+    }
+
     /// The rule's name in `metrics.csv`, `run.json` and sweep files.
     pub const fn name(self) -> &'static str {
         match self {
@@ -279,8 +287,14 @@ pub struct TrainState {
     pub stop: StopRecord,
 }
 
-/// A greedy evaluation (one episode per env, evaluation seeds) runs every this many iterations.
-pub const EVAL_EVERY: u64 = 10;
+/// Under the window rules (`greedy-window`, `confirmed`) a greedy evaluation (one episode per
+/// env, evaluation seeds) runs every this many iterations: at 10 a policy that got there waited
+/// 5 iterations on average to be seen (slide_bowl, ten seeds: median 47.4 s at 10, 41.1 s at 5;
+/// docs/benchmarks.md).
+pub const WINDOW_EVAL_EVERY: u64 = 5;
+/// Under the paper's `checkpoint-eval` rule every this many iterations' checkpoint is evaluated
+/// (the paper's checkpoints).
+pub const CHECKPOINT_EVAL_EVERY: u64 = 10;
 /// The stopping rule reads the last this many greedy episodes (two evaluations of 64 envs).
 pub const EVAL_WINDOW: usize = 128;
 
