@@ -440,20 +440,28 @@ mod tests {
         assert!(rows.iter().all(|r| r.len() == header.len()));
     }
 
-    #[test]
-    fn a_confirmed_pass_stops_the_run_and_counts_in_the_wall_clock() {
-        let mut trainer = Scripted::new(&[0.5, 0.82], 0.81);
-        let rule = Stopping::Confirmed { episodes: 500 };
+    /// A run whose window passes at its second evaluation (iteration 10) and whose
+    /// confirmations score `fresh`, under the confirmed rule with `episodes`.
+    fn confirmed_run(fresh: f64, episodes: usize) -> (Scripted, TrainOutcome) {
+        let mut trainer = Scripted::new(&[0.5, 0.82], fresh);
+        let rule = Stopping::Confirmed { episodes };
         let outcome = run_loop(&mut trainer, &options(rule, 100)).unwrap();
         assert!(outcome.reached_threshold);
         assert_eq!(outcome.iterations, 10);
+        assert_eq!(outcome.success_rate, trainer.record.confirmed.unwrap());
+        (trainer, outcome)
+    }
+
+    #[test]
+    fn a_confirmed_pass_stops_the_run_and_counts_in_the_wall_clock() {
+        let (mut trainer, outcome) = confirmed_run(0.81, 500);
         // 500 episodes on 64 envs: 8 rounds (512 episodes), all of them run: 81 % neither puts
         // 80 % out of reach nor assures it.
         assert_eq!(trainer.fresh_calls, vec![(None, 8, CONFIRM_SEED + 10)]);
         assert_eq!(trainer.record.confirmed_episodes, Some(512));
-        assert_eq!(outcome.success_rate, trainer.record.confirmed.unwrap());
         assert!(outcome.wall_s >= 10.0);
         // A resumed run that had passed stays passed: no further iteration.
+        let rule = Stopping::Confirmed { episodes: 500 };
         let again = run_loop(&mut trainer, &options(rule, 100)).unwrap();
         assert!(again.reached_threshold);
         assert_eq!(again.iterations, 10);
@@ -461,14 +469,9 @@ mod tests {
 
     #[test]
     fn a_clearly_passing_confirmation_stops_once_its_pass_is_assured() {
-        let mut trainer = Scripted::new(&[0.5, 0.82], 0.95);
-        let rule = Stopping::Confirmed { episodes: 512 };
-        let outcome = run_loop(&mut trainer, &options(rule, 100)).unwrap();
-        assert!(outcome.reached_threshold);
-        assert_eq!(outcome.iterations, 10);
+        let (trainer, _) = confirmed_run(0.95, 512);
         // 122 of 128: the Wilson interval at 3 sigma, [0.857, 0.984], is above 80 %.
         assert_eq!(trainer.record.confirmed_episodes, Some(128));
-        assert_eq!(outcome.success_rate, trainer.record.confirmed.unwrap());
     }
 
     #[test]
