@@ -585,11 +585,6 @@ impl Env {
                 &mut self.episode.command,
                 dt,
             );
-            gripper.set_solver_for_grasp(
-                &mut self.world.physics,
-                &self.world.gripper,
-                &self.episode.command,
-            );
             self.world.physics.step();
         }
         self.episode.steps += 1;
@@ -668,11 +663,6 @@ impl Env {
                 &self.world.gripper,
                 &mut self.episode.command,
                 dt as f32,
-            );
-            scene.gripper.set_solver_for_grasp(
-                &mut self.world.physics,
-                &self.world.gripper,
-                &self.episode.command,
             );
             self.world.physics.step();
         }

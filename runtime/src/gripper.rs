@@ -319,7 +319,8 @@ impl GripperModel {
     }
 
     /// Moves the command's finger target one physics step towards open or closed (at the joint's
-    /// velocity limit) and hands it to the motors.
+    /// velocity limit), hands it to the motors and sets the solver for a grasp
+    /// ([`Self::set_solver_for_grasp`]): what the gripper needs before each physics step.
     pub fn advance_fingers(
         &self,
         world: &mut PhysicsWorld,
@@ -329,6 +330,7 @@ impl GripperModel {
     ) {
         command.finger_target = self.next_finger_target(command, dt);
         self.set_finger_target(world, handles, command.finger_target);
+        self.set_solver_for_grasp(world, handles, command);
     }
 
     /// The finger motors' target one physics step of `dt` after `command`'s: towards open, or
@@ -371,10 +373,11 @@ impl GripperModel {
     /// Sets the solver for the next physics step: friction in rapier's biased (position-
     /// correcting) pass while the fingers hold something, else rapier's default (friction only
     /// in the relax pass, which is cheaper). Without it a squeeze locks a preload in: the
-    /// frictionless position corrections let a clamped can slip about 1 mm into the table and
-    /// the relax pass's friction then holds it there, pressed down with ~60 N (30 times its
-    /// weight). docs/runtime.md, "A squeeze that pressed the object into the table".
-    pub fn set_solver_for_grasp(
+    /// frictionless position corrections let a clamped can slip 1.1 mm into the table and the
+    /// relax pass's friction then holds it there, pressed down with 62 N (30 times its weight);
+    /// with it, 34 N on a rim edge. docs/runtime.md, "Contact settings changed from rapier's
+    /// defaults".
+    fn set_solver_for_grasp(
         &self,
         world: &mut PhysicsWorld,
         handles: &GripperHandles,

@@ -100,7 +100,7 @@ pub struct EvalHooks<'a> {
     pub on_round: &'a mut dyn FnMut(usize, &EvalResult),
     /// `Some(threshold)`: a sequential evaluation, which stops after the round that
     /// [`decided`] it against `threshold` (the stopping rule's confirmation: a failing policy
-    /// costs a quarter of the episodes, a clearly passing one three eighths). `None`: every
+    /// costs a quarter of the episodes, a 90 % one under half). `None`: every
     /// round runs (the final evaluation).
     pub sequential: Option<f64>,
 }
