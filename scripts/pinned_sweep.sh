@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Resume one of the paper's sweeps with the binary it started with, in one command, in a fresh
+# checkout as well: a sweep that outlives the code it started with keeps its binary (every run
+# records the git revision it was built from; docs/sweeps.md, "One binary per sweep").
+#
+#   scripts/pinned_sweep.sh REV SWEEP [--executor slurm]
+#   scripts/pinned_sweep.sh 39c0ebf real2sim --executor slurm
+#
+# It checks REV out as a detached worktree beside this one (../sweep-pin-REV), builds it there
+# (`cargo build --release --locked`, its own target directory) unless runs/pinned/zerobot-REV is
+# already there, and runs `zerobot sweep sweeps/SWEEP.yaml -o docs/results/SWEEP/sweep` with that
+# binary and GIT_DIR pointing at the worktree, so each run records REV. With `--executor slurm`
+# it first brings up the local single-node Slurm (scripts/slurm_local.sh start). Then the report:
+# `runs/pinned/zerobot-REV report docs/results/SWEEP/sweep -o docs/results/SWEEP`.
+set -euo pipefail
+[ $# -ge 2 ] || { sed -n 2,16p "$0" >&2; exit 2; }
+rev=$1
+sweep=$2
+shift 2
+cd "$(dirname "$0")/.."
+repo=$(pwd)
+full=$(git rev-parse --verify "$rev^{commit}") || { echo "pinned_sweep: no commit $rev" >&2; exit 1; }
+short=${full:0:7}
+[ -f "sweeps/$sweep.yaml" ] || { echo "pinned_sweep: no sweeps/$sweep.yaml" >&2; exit 1; }
+bin=runs/pinned/zerobot-$short
+worktree=$repo/../sweep-pin-$short
+if [ ! -d "$worktree" ]; then
+  git worktree add --detach "$worktree" "$full" >/dev/null
+fi
+if [ ! -x "$bin" ]; then
+  echo "pinned_sweep: building $short in $worktree (a release build: minutes)"
+  (cd "$worktree" && cargo build --release --locked)
+  mkdir -p runs/pinned
+  cp "$worktree/target/release/zerobot" "$bin.tmp" && mv "$bin.tmp" "$bin"
+fi
+if [ "${1:-}" = "--executor" ] && [ "${2:-}" = "slurm" ]; then
+  bash scripts/slurm_local.sh start
+fi
+export GIT_DIR
+GIT_DIR=$(git rev-parse --path-format=absolute --git-common-dir)/worktrees/$(basename "$worktree")
+[ -d "$GIT_DIR" ] || { echo "pinned_sweep: $GIT_DIR is not a worktree's git directory" >&2; exit 1; }
+exec "$bin" sweep "sweeps/$sweep.yaml" -o "docs/results/$sweep/sweep" "$@"
