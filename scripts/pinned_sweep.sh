@@ -9,11 +9,11 @@
 # It checks REV out as a detached worktree beside this one (../sweep-pin-REV), builds it there
 # (`cargo build --release --locked`, its own target directory) unless runs/pinned/zerobot-REV is
 # already there, and runs `zerobot sweep sweeps/SWEEP.yaml -o docs/results/SWEEP/sweep` with that
-# binary and GIT_DIR pointing at the worktree, so each run records REV. With `--executor slurm`
-# it first brings up the local single-node Slurm (scripts/slurm_local.sh start). Then the report:
+# binary and GIT_DIR pointing at the worktree, so each run records REV. For the Slurm executor
+# (`--executor slurm`, or `kind: slurm` in the sweep file) it first brings up the local single-node Slurm (scripts/slurm_local.sh start). Then the report:
 # `runs/pinned/zerobot-REV report docs/results/SWEEP/sweep -o docs/results/SWEEP`.
 set -euo pipefail
-[ $# -ge 2 ] || { sed -n 2,16p "$0" >&2; exit 2; }
+[ $# -ge 2 ] || { sed -n 2,14p "$0" >&2; exit 2; }
 rev=$1
 sweep=$2
 shift 2
@@ -33,7 +33,9 @@ if [ ! -x "$bin" ]; then
   mkdir -p runs/pinned
   cp "$worktree/target/release/zerobot" "$bin.tmp" && mv "$bin.tmp" "$bin"
 fi
-if [ "${1:-}" = "--executor" ] && [ "${2:-}" = "slurm" ]; then
+# The local Slurm, where this run or the sweep file asks for the Slurm executor.
+if [[ " $* " == *" --executor slurm "* || " $* " == *" --executor=slurm "* ]] \
+  || grep -Eq '^\s*kind:\s*slurm' "sweeps/$sweep.yaml"; then
   bash scripts/slurm_local.sh start
 fi
 export GIT_DIR
