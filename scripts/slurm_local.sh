@@ -4,16 +4,55 @@
 # munge), slurmctld and slurmd on localhost, a minimal slurm.conf (no accounting database, no
 # cgroups). Needs root.
 #
-#   scripts/slurm_local.sh start    # install what is missing, write the config, start, wait for the node
-#   scripts/slurm_local.sh stop
-#   scripts/slurm_local.sh status
+#   scripts/slurm_local.sh start [--instance NAME] [--fresh]   # install what is missing, write the
+#                                                              # config, start, wait for the node
+#   scripts/slurm_local.sh stop [--instance NAME]
+#   scripts/slurm_local.sh status [--instance NAME]
+#   scripts/slurm_local.sh conf [--instance NAME]              # print the instance's slurm.conf path
+#
+# Instances. The default one (`local`) is the machine's Slurm: /etc/slurm/slurm.conf, the default
+# ports, state under /var/spool/slurm-local, kept across restarts (a restarted controller recovers
+# its queue, as a cluster's would, and job ids never repeat). Any other NAME is a separate Slurm
+# beside it: /etc/slurm-NAME/slurm.conf, its own state, logs and ports, its own queue. Clients
+# reach it with `export SLURM_CONF=$(scripts/slurm_local.sh conf --instance NAME)`. `--fresh`
+# stops the instance and deletes its state first, so it starts with an empty queue: for throwaway
+# instances only (CI's test), since it restarts job ids at 1 and a sweep directory that recorded
+# an earlier job of that instance would meet the number again.
 #
 # Exits non-zero, saying why, when Slurm cannot be brought up: callers (CI) must not go on.
 set -euo pipefail
 
-conf_dir=/etc/slurm
-state=/var/spool/slurm-local
-log=/var/log/slurm-local
+command_name=${1:-start}
+[ $# -gt 0 ] && shift
+instance=local
+fresh=0
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --instance) instance=${2:?"--instance needs a name"}; shift 2 ;;
+    --instance=*) instance=${1#--instance=}; shift ;;
+    --fresh) fresh=1; shift ;;
+    *) echo "slurm_local: unknown argument '$1'" >&2; exit 2 ;;
+  esac
+done
+case "$instance" in
+  ''|*[!A-Za-z0-9_-]*) echo "slurm_local: an instance name is letters, digits, '-' or '_'" >&2; exit 2 ;;
+esac
+
+if [ "$instance" = local ]; then
+  conf_dir=/etc/slurm
+  ctld_port=6817
+  slurmd_port=6818
+else
+  conf_dir=/etc/slurm-$instance
+  # Two ports of their own, derived from the name, away from the default ones.
+  ctld_port=$((20000 + $(printf '%s' "$instance" | cksum | cut -d' ' -f1) % 10000 * 2))
+  slurmd_port=$((ctld_port + 1))
+fi
+conf=$conf_dir/slurm.conf
+state=/var/spool/slurm-$instance
+log=/var/log/slurm-$instance
+# This script's own sinfo/scontrol talk to this instance.
+export SLURM_CONF=$conf
 
 die() { echo "slurm_local: $*" >&2; exit 1; }
 
@@ -62,9 +101,11 @@ write_conf() {
   cpus=$(nproc)
   memory=$(awk '/MemTotal/ { printf "%d", $2 / 1024 * 0.9 }' /proc/meminfo)
   mkdir -p "$conf_dir" "$state/ctld" "$state/d" "$log"
-  cat > "$conf_dir/slurm.conf" <<CONF
-# Written by zerobot's scripts/slurm_local.sh: one node, this machine.
-ClusterName=zerobot-local
+  cat > "$conf.tmp" <<CONF
+# Written by zerobot's scripts/slurm_local.sh, instance $instance: one node, this machine.
+ClusterName=zerobot-$instance
+SlurmctldPort=$ctld_port
+SlurmdPort=$slurmd_port
 SlurmctldHost=$host(127.0.0.1)
 SlurmUser=root
 SlurmdUser=root
@@ -96,22 +137,30 @@ Waittime=0
 NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$memory State=UNKNOWN
 PartitionName=local Nodes=$host Default=YES MaxTime=INFINITE State=UP OverSubscribe=NO
 CONF
+  mv "$conf.tmp" "$conf"
 }
 
-running() { pgrep -x "$1" >/dev/null 2>&1; }
+# Whether this instance's daemon runs: its pid file names a live process of that name (a
+# `pgrep` by name would also find another instance's daemon).
+running() {
+  local pid
+  [ -f "$state/$1.pid" ] || return 1
+  pid=$(cat "$state/$1.pid" 2>/dev/null) || return 1
+  [ -n "$pid" ] && [ "$(cat "/proc/$pid/comm" 2>/dev/null)" = "$1" ]
+}
 
 start() {
   install
   start_munge
+  [ "$fresh" -eq 1 ] && { stop; rm -rf "$state"; }
   write_conf
-  running slurmctld || slurmctld || die "slurmctld did not start (see $log/slurmctld.log)"
-  running slurmd || slurmd || die "slurmd did not start (see $log/slurmd.log)"
+  running slurmctld || slurmctld -f "$conf" || die "slurmctld did not start (see $log/slurmctld.log)"
+  running slurmd || slurmd -f "$conf" || die "slurmd did not start (see $log/slurmd.log)"
   local host
   host=$(hostname -s)
   for _ in $(seq 120); do
     if sinfo -h -n "$host" -o '%T' 2>/dev/null | grep -Eq '^(idle|mixed|allocated)'; then
-      scontrol update nodename="$host" state=resume >/dev/null 2>&1 || true
-      echo "slurm_local: node $host is up: $(sinfo -h -o '%P %D %T %c CPUs')"
+      echo "slurm_local: instance $instance ($conf), node $host is up: $(sinfo -h -o '%P %D %T %c CPUs'), $(squeue -h -r | wc -l) array tasks or jobs queued"
       return
     fi
     sinfo -h -n "$host" -o '%T' 2>/dev/null | grep -Eq 'down|drain' \
@@ -123,16 +172,24 @@ start() {
 }
 
 stop() {
+  local daemon
   for daemon in slurmd slurmctld; do
-    if [ -f "$state/$daemon.pid" ]; then
+    if running "$daemon"; then
       kill "$(cat "$state/$daemon.pid")" 2>/dev/null || true
+      for _ in $(seq 100); do
+        running "$daemon" || break
+        sleep 0.1
+      done
+      running "$daemon" && die "$daemon (pid $(cat "$state/$daemon.pid")) did not stop within 10 s"
     fi
   done
+  return 0
 }
 
-case "${1:-start}" in
+case "$command_name" in
   start) start ;;
   stop) stop ;;
   status) sinfo && squeue ;;
-  *) die "usage: $0 start|stop|status" ;;
+  conf) echo "$conf" ;;
+  *) echo "usage: $0 start|stop|status|conf [--instance NAME] [--fresh]" >&2; exit 2 ;;
 esac

@@ -1,6 +1,7 @@
-//! The Slurm executor against a real Slurm. CI brings one up (`scripts/slurm_local.sh start`)
-//! and runs this test explicitly (`cargo test --test slurm -- --ignored`); without a Slurm it
-//! cannot run, so the plain test command leaves it out.
+//! The Slurm executor against a real Slurm. CI brings one up, an instance of its own with an empty
+//! queue (`scripts/slurm_local.sh start --instance ci --fresh`, `SLURM_CONF` pointing at it), and
+//! runs this test explicitly (`cargo test --test slurm -- --ignored`); without a Slurm it cannot
+//! run, so the plain test command leaves it out.
 
 mod common;
 
@@ -61,9 +62,25 @@ fn wait(dir: &str, cells: usize, deadline: Duration) -> String {
         }
         assert!(
             started.elapsed() < deadline,
-            "still waiting after {deadline:?}:\n{status}"
+            "still waiting after {deadline:?}:\n{status}\nSlurm's queue:\n{}",
+            queue()
         );
         std::thread::sleep(Duration::from_millis(500));
+    }
+}
+
+/// Slurm's whole queue, for a failure message: a test job waiting behind someone else's says so.
+fn queue() -> String {
+    match Command::new("squeue")
+        .args(["-a", "-r", "-o", "%i %j %T %M %R"])
+        .output()
+    {
+        Ok(out) => format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        ),
+        Err(e) => format!("squeue did not run: {e}"),
     }
 }
 
@@ -101,7 +118,8 @@ fn a_sweep_runs_as_a_slurm_job_array_and_a_cancelled_task_is_resubmitted() {
     {
         assert!(
             submitted.elapsed() < Duration::from_secs(600),
-            "no result after 10 minutes"
+            "no result after 10 minutes; Slurm's queue:\n{}",
+            queue()
         );
         std::thread::sleep(Duration::from_millis(200));
     }

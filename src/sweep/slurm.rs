@@ -34,6 +34,8 @@ pub struct TaskState {
     pub task: usize,
     /// `PENDING`, `RUNNING`, `COMPLETED`, `CANCELLED`, `FAILED`, `TIMEOUT`, ...
     pub state: String,
+    /// The batch script the task runs (`squeue`'s command), where Slurm says it.
+    pub script: Option<String>,
 }
 
 pub fn slurm_dir(dir: &Path) -> PathBuf {
@@ -84,23 +86,32 @@ pub fn queued(jobs: &[String]) -> Result<Vec<TaskState>, String> {
     }
     let out = run_slurm(
         "squeue",
-        &["-h".into(), "-r".into(), "-o".into(), "%F %K %T".into()],
+        &["-h".into(), "-r".into(), "-o".into(), "%F %K %T %o".into()],
     )?;
-    Ok(out
-        .lines()
+    Ok(parse_queue(&out)
+        .into_iter()
+        .filter(|t| jobs.contains(&t.job_id))
+        .collect())
+}
+
+/// `squeue -h -r -o '%F %K %T %o'`: job id, array task, state, then the command (the batch
+/// script, which may hold spaces) to the end of the line.
+pub fn parse_queue(text: &str) -> Vec<TaskState> {
+    text.lines()
         .filter_map(|line| {
-            let mut parts = line.split_whitespace();
+            let mut parts = line.trim().splitn(4, ' ');
             let job_id = parts.next()?.to_string();
             let task = parts.next()?.parse().ok()?;
             let state = parts.next()?.to_string();
+            let script = parts.next().map(|s| s.trim().to_string());
             Some(TaskState {
                 job_id,
                 task,
                 state,
+                script,
             })
         })
-        .filter(|t| jobs.contains(&t.job_id))
-        .collect())
+        .collect()
 }
 
 /// The final states of `jobs`' array tasks from `sacct`, where Slurm keeps accounting; empty
@@ -131,6 +142,7 @@ pub fn accounted(jobs: &[String]) -> Vec<TaskState> {
                 job_id: job_id.to_string(),
                 task: task.parse().ok()?,
                 state: state.split_whitespace().next()?.to_string(),
+                script: None,
             })
         })
         .collect()
@@ -140,17 +152,34 @@ pub fn accounted(jobs: &[String]) -> Vec<TaskState> {
 pub fn queued_cells(dir: &Path) -> Result<BTreeMap<String, String>, String> {
     let submitted = submissions(dir)?;
     let jobs: Vec<String> = submitted.iter().map(|s| s.job_id.clone()).collect();
-    let states = queued(&jobs)?;
+    Ok(cells_in_queue(dir, &submitted, &queued(&jobs)?))
+}
+
+/// The cells of `submitted` among the queued `states`. A queued task is a submission's only when
+/// it runs that submission's batch script too: a Slurm whose saved state was wiped numbers its
+/// jobs from 1 again, and a job of someone else's that meets a recorded id is not this sweep's.
+pub fn cells_in_queue(
+    dir: &Path,
+    submitted: &[Submission],
+    states: &[TaskState],
+) -> BTreeMap<String, String> {
+    let canonical = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
     let mut cells = BTreeMap::new();
     for state in states {
         let Some(submission) = submitted.iter().find(|s| s.job_id == state.job_id) else {
             continue;
         };
+        let script = slurm_dir(dir).join(format!("job-{}.sbatch", submission.submission));
+        if let Some(runs) = &state.script
+            && canonical(Path::new(runs)) != canonical(&script)
+        {
+            continue;
+        }
         if let Some(cell) = submission.cells.get(state.task) {
-            cells.insert(cell.clone(), state.state);
+            cells.insert(cell.clone(), state.state.clone());
         }
     }
-    Ok(cells)
+    cells
 }
 
 /// Slurm's `--time` for a run: the sweep's `time_per_run_min`, else the training budget plus 30
@@ -397,4 +426,62 @@ pub fn job_ids(dir: &Path) -> BTreeSet<String> {
         .into_iter()
         .map(|s| s.job_id)
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sweep_dir(root: &Path) -> PathBuf {
+        let dir = root.join("a sweep");
+        std::fs::create_dir_all(slurm_dir(&dir)).expect("mkdir");
+        std::fs::write(slurm_dir(&dir).join("job-1.sbatch"), "#!/bin/bash\n").expect("write");
+        dir
+    }
+
+    fn submitted() -> Vec<Submission> {
+        vec![Submission {
+            submission: 1,
+            job_id: "7".into(),
+            cells: vec!["default/a-zerobot-s0".into(), "default/b-zerobot-s0".into()],
+        }]
+    }
+
+    #[test]
+    fn a_queued_task_counts_for_the_submission_whose_script_it_runs() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let dir = sweep_dir(root.path());
+        let script = slurm_dir(&dir).join("job-1.sbatch");
+        let listing = format!(
+            "7 0 RUNNING {s}\n7 1 PENDING {s}\n8 0 RUNNING /x/job-1.sbatch\n",
+            s = script.display()
+        );
+        let states = parse_queue(&listing);
+        assert_eq!(
+            states[1].script.as_deref(),
+            Some(&*script.display().to_string())
+        );
+        let cells = cells_in_queue(&dir, &submitted(), &states);
+        let expected: BTreeMap<String, String> = [
+            ("default/a-zerobot-s0".to_string(), "RUNNING".to_string()),
+            ("default/b-zerobot-s0".to_string(), "PENDING".to_string()),
+        ]
+        .into();
+        assert_eq!(cells, expected);
+
+        // The same directory reached through a symlink is the same sweep.
+        let link = root.path().join("link");
+        std::os::unix::fs::symlink(&dir, &link).expect("symlink");
+        assert_eq!(cells_in_queue(&link, &submitted(), &states), expected);
+    }
+
+    #[test]
+    fn a_job_that_reuses_a_recorded_id_with_another_script_is_not_the_sweeps() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let dir = sweep_dir(root.path());
+        // A Slurm whose state was wiped numbers from 1 again: job 7 is now another sweep's.
+        let listing = "7 0 RUNNING /elsewhere/sweep/slurm/job-1.sbatch\n7 1 PENDING /elsewhere/sweep/slurm/job-1.sbatch\n";
+        let cells = cells_in_queue(&dir, &submitted(), &parse_queue(listing));
+        assert!(cells.is_empty(), "{cells:?}");
+    }
 }
