@@ -122,6 +122,19 @@ fn the_multistage_book_plan_pushes_then_grasps_and_lifts() {
     assert_eq!(method.train.episode_steps, 25);
     assert_eq!(method.sim.substeps, 10);
     assert_eq!(method.sim.background.len(), 2);
+
+    // `grasp_base_waits` is off by default, and a plan leaves it out then (plans from before the
+    // key read and hash as they did); true, it is written and read back.
+    assert!(!method.train.action_space.grasp_base_waits);
+    let text = std::fs::read_to_string(out.path().join("plan.json")).unwrap();
+    assert!(!text.contains("grasp_base_waits"));
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json["variants"][0]["train"]["action_space"]["grasp_base_waits"] = true.into();
+    let waits: zerobot_compiler::Plan = serde_json::from_value(json).unwrap();
+    assert!(waits.variants[0].train.action_space.grasp_base_waits);
+    assert!(!waits.variants[1].train.action_space.grasp_base_waits);
+    let written = serde_json::to_string(&waits).unwrap();
+    assert_eq!(written.matches("\"grasp_base_waits\":true").count(), 1);
 }
 
 #[test]

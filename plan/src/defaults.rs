@@ -29,6 +29,9 @@ pub const SUCCESS_THRESHOLD: f64 = 0.8;
 pub const SEED: u64 = 0;
 pub const FLOW_POINTS: u32 = 400;
 pub const FLOW_ACTION_SCALE: f64 = 0.3;
+/// A grasp's goal-flow base moves the gripper from its first step (what every run before the
+/// key did); `true` makes it wait while the fingers close.
+pub const GRASP_BASE_WAITS: bool = false;
 pub const MAX_STEP_TRANSLATION: f64 = 0.02;
 pub const MAX_STEP_ROTATION_DEG: f64 = 10.0;
 pub const CHECKPOINT_EVERY: u32 = 10;

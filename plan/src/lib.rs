@@ -359,6 +359,12 @@ pub struct ActionSpace {
     /// Policy actions are residuals on the down-scaled goal-flow vector (ZeroBot-Res).
     pub residual_on_goal_flow: bool,
     pub flow_action_scale: f64,
+    /// While a grasp's fingers close, its action has no goal-flow base: only the residuals move
+    /// the gripper, until the fingers squeeze the object or close on nothing (at most the
+    /// motors' closing ramp). Left out of the plan when false, so plans from before the key
+    /// read, and hash, as they did.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub grasp_base_waits: bool,
     pub max_step_translation: f64,
     pub max_step_rotation: f64,
     pub stages: Vec<StageConfig>,
@@ -633,4 +639,8 @@ pub fn read_plan(path: &std::path::Path) -> Result<Plan, PlanReadError> {
         path: shown,
         reason: e.to_string(),
     })
+}
+
+fn is_false(value: &bool) -> bool {
+    !*value
 }

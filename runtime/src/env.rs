@@ -718,6 +718,26 @@ impl Env {
         outcome
     }
 
+    /// Whether the gripper's close command is still under way
+    /// ([`crate::gripper::GripperModel::closing`]).
+    pub fn gripper_closing(&self, context: &EnvContext) -> bool {
+        context.scene.gripper.closing(
+            &self.world.physics,
+            &self.world.gripper,
+            &self.episode.command,
+        )
+    }
+
+    /// Whether the gripper squeezes something with its full force
+    /// ([`crate::gripper::GripperModel::squeezes`]).
+    pub fn gripper_squeezes(&self, context: &EnvContext) -> bool {
+        context.scene.gripper.squeezes(
+            &self.world.physics,
+            &self.world.gripper,
+            &self.episode.command,
+        )
+    }
+
     /// Distance from the gripper's tool centre point to the nearest object (or articulation)
     /// collider, metres: the contact reward of the NoContAct-Rew and TrajOpt-Rew baselines is
     /// minus this, scaled. Zero inside the object.

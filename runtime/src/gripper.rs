@@ -370,6 +370,43 @@ impl GripperModel {
                 .all(|&q| q > self.closed_value() + HOLD_GAP)
     }
 
+    /// Whether the fingers squeeze something with their full force: they hold
+    /// ([`Self::holds`]) and the motors' ramped target has passed both fingers by more than
+    /// the error that saturates the force cap (`grip_force / FINGER_STIFFNESS`, 3.5 mm at
+    /// 70 N). While the fingers are still closing it is false.
+    pub fn squeezes(
+        &self,
+        world: &PhysicsWorld,
+        handles: &GripperHandles,
+        command: &GripperCommand,
+    ) -> bool {
+        let saturating = self.grip_force / FINGER_STIFFNESS;
+        self.holds(world, handles, command)
+            && self
+                .finger_values(world, handles)
+                .iter()
+                .all(|&q| q - command.finger_target >= saturating)
+    }
+
+    /// Whether a grasp's close has not finished: the motors' target has not reached its end
+    /// (it ramps from open at the fingers' velocity limit, over at most the full stroke: 0.25 s
+    /// for the Franka hand; before the first close command it has not started), both fingers
+    /// are more than [`HOLD_GAP`] short of closed, and they do not squeeze anything yet
+    /// ([`Self::squeezes`]).
+    pub fn closing(
+        &self,
+        world: &PhysicsWorld,
+        handles: &GripperHandles,
+        command: &GripperCommand,
+    ) -> bool {
+        let ramping = command.finger_target > self.closed_value() - SQUEEZE_OVERSHOOT + 1e-6;
+        let apart = self
+            .finger_values(world, handles)
+            .iter()
+            .all(|&q| q > self.closed_value() + HOLD_GAP);
+        ramping && apart && !self.squeezes(world, handles, command)
+    }
+
     /// Sets the solver for the next physics step: friction in rapier's biased (position-
     /// correcting) pass while the fingers hold something, else rapier's default (friction only
     /// in the relax pass, which is cheaper). Without it a squeeze locks a preload in: the

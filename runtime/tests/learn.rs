@@ -640,3 +640,64 @@ fn an_articulated_task_flows_and_samples_contacts_on_the_tracked_link() {
         );
     }
 }
+
+/// A grasp's goal-flow base waits for the fingers (`action_space.grasp_base_waits`). With zero
+/// residuals at a neck grasp of the bottle (goal 10 cm along −x), the gripper stays put while
+/// the fingers close and then squeezes the neck; with the base from the first step (the key
+/// off, the default), it moves 2 cm while they close, and they close on nothing, leaving the
+/// bottle where it stood.
+#[test]
+fn a_grasps_base_waits_while_the_fingers_close() {
+    let run = |waits: bool| {
+        let mut config = common::bottle_pull();
+        config.train.action_space.grasp_base_waits = waits;
+        let mut learner = Learner::new(&config, 1, Some(1)).expect("scene");
+        assert_eq!(learner.grasp_waits, waits, "the plan's key");
+        let open = zerobot_runtime::Action {
+            close: false,
+            ..Default::default()
+        };
+        for _ in 0..4 {
+            learner.vec_env.step(&[open]).expect("step");
+        }
+        let start = learner.vec_env.object_pose(0).expect("pose").translation;
+        // Pointing down, the fingers (closing along y) around the neck's top 4 cm.
+        let palm = zerobot_runtime::Pose::from_parts(
+            Vector::new(start.x, 0.0, 0.295),
+            zerobot_runtime::Rotation::from_rotation_x(std::f32::consts::PI),
+        );
+        learner
+            .vec_env
+            .teleport_gripper(0, palm, true)
+            .expect("free pose");
+        let first = learner.action(0, &[0.0; 6], Some(ContactKind::Grasp));
+        for _ in 0..3 {
+            let action = learner.action(0, &[0.0; 6], Some(ContactKind::Grasp));
+            learner.vec_env.step(&[action]).expect("step");
+        }
+        let context = learner.vec_env.context();
+        let env = learner.vec_env.env(0).expect("env");
+        let moved = learner.vec_env.object_pose(0).expect("pose").translation - start;
+        (first, env.gripper_squeezes(context), moved)
+    };
+    let (first, squeezes, moved) = run(true);
+    assert_eq!(
+        first.translation, [0.0; 3],
+        "no base while the fingers close"
+    );
+    assert!(
+        squeezes,
+        "the fingers squeeze the neck (bottle moved {moved:?})"
+    );
+    assert!(moved.x < -0.01, "then the base moves it: {moved:?}");
+    let (first, squeezes, moved) = run(false);
+    assert!(
+        first.translation[0] < -0.015,
+        "the flow's base: {:?}",
+        first.translation
+    );
+    assert!(
+        !squeezes && moved.length() < 0.01,
+        "moved while closing, the fingers close on nothing: squeezes {squeezes}, moved {moved:?}"
+    );
+}

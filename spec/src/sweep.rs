@@ -249,6 +249,10 @@ pub struct TrainingOverridesSpec {
     /// leaving it end the episode, contacts must lie in it, and it is CRL-Octree's root cell.
     #[serde(default)]
     pub workspace: Option<WorkspaceSpec>,
+    /// Whether a grasp's goal-flow base waits while the fingers close (the task's
+    /// `training.grasp_base_waits`).
+    #[serde(default)]
+    pub grasp_base_waits: Option<Sp<bool>>,
 }
 
 /// When a training episode ends.

@@ -77,6 +77,12 @@ pub struct TrainingSpec {
     #[serde(default)]
     #[schemars(range(min = 0))]
     pub flow_action_scale: Option<Sp<f64>>,
+    /// While a grasp's fingers close, the goal-flow base waits: only the residuals move the
+    /// gripper until the fingers squeeze the object or close on nothing (at most the motors'
+    /// closing ramp, 0.25 s for the Franka hand). Default false: the base moves the gripper from
+    /// the grasp's first step.
+    #[serde(default)]
+    pub grasp_base_waits: Option<Sp<bool>>,
     /// Largest end-effector translation per control step, metres. Default 0.02.
     #[serde(default)]
     #[schemars(extend("exclusiveMinimum" = 0))]

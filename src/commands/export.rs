@@ -184,6 +184,12 @@ struct ActionEntry {
     /// (translation and rotation; a push uses the translation's horizontal part only).
     residual_on_goal_flow: bool,
     flow_action_scale: f64,
+    /// When true (the plan's `action_space.grasp_base_waits`), a grasp's goal-flow term is
+    /// left out while its fingers close: from the grasp's first
+    /// action, at most while the motors' target ramps to closed, both fingers more than 1 mm
+    /// short of closed and not yet squeezing with their full force (both motors' targets
+    /// 3.5 mm past the fingers).
+    grasp_base_waits: bool,
     /// The command's translation and rotation are then clamped to these norms.
     clamp_translation_m: f64,
     clamp_rotation_rad: f64,
@@ -402,6 +408,7 @@ pub fn export_run(run_dir: &Path, output: &Path) -> Result<Vec<String>, String> 
             max_step_rotation_rad: space.max_step_rotation,
             residual_on_goal_flow: space.residual_on_goal_flow,
             flow_action_scale: space.flow_action_scale,
+            grasp_base_waits: learner.grasp_waits,
             clamp_translation_m: space.max_step_translation,
             clamp_rotation_rad: space.max_step_rotation,
         },

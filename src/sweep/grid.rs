@@ -68,6 +68,8 @@ pub struct TrainingOverrides {
     pub stopping: Option<StoppingRule>,
     /// The scene's workspace box `(min, max)`, world frame, metres.
     pub workspace: Option<([f64; 3], [f64; 3])>,
+    /// Whether a grasp's goal-flow base waits while the fingers close.
+    pub grasp_base_waits: Option<bool>,
     /// Training episodes always run to the horizon (`episode_end: horizon`, the default), or
     /// end at the first step in the goal (`episode_end: success`).
     pub to_horizon: bool,
@@ -83,6 +85,7 @@ impl Default for TrainingOverrides {
             contact_every: None,
             stopping: None,
             workspace: None,
+            grasp_base_waits: None,
             to_horizon: EpisodeEnd::default().to_horizon(),
         }
     }
@@ -225,6 +228,7 @@ impl TrainingOverrides {
             }),
             stopping: spec.stopping.as_ref().map(StoppingRule::of),
             workspace: spec.workspace.as_ref().map(|w| (w.min.value, w.max.value)),
+            grasp_base_waits: spec.grasp_base_waits.as_ref().map(|g| g.value),
             to_horizon: spec
                 .episode_end
                 .as_ref()
@@ -870,6 +874,7 @@ groups:
                     episodes: 10
                 }),
                 workspace: None,
+                grasp_base_waits: None,
                 to_horizon: true,
             }
         );
@@ -905,6 +910,14 @@ groups:
         let cells = two_tasks().expand(&at_success).expect("expands");
         assert!(!cells[12].training.to_horizon);
         assert!(cells[0].training.to_horizon);
+        // A group's `grasp_base_waits` reaches its cells only.
+        let waits = GRID.replace(
+            "      envs: 256\n",
+            "      envs: 256\n      grasp_base_waits: true\n",
+        );
+        let cells = two_tasks().expand(&waits).expect("expands");
+        assert_eq!(cells[12].training.grasp_base_waits, Some(true));
+        assert_eq!(cells[0].training.grasp_base_waits, None);
     }
 
     #[test]

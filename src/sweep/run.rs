@@ -147,6 +147,9 @@ pub fn cell_plan(plan: &Plan, cell: &Cell) -> Result<Plan, String> {
         variant.sim.workspace = zerobot_compiler::plan::Aabb { min, max };
     }
     let train = &mut variant.train;
+    if let Some(waits) = o.grasp_base_waits {
+        train.action_space.grasp_base_waits = waits;
+    }
     if let Some(envs) = o.envs {
         train.envs = envs;
     }

@@ -103,6 +103,7 @@ pub(crate) struct Training {
     pub episode_steps: Option<u32>,
     pub flow_points: u32,
     pub flow_action_scale: f64,
+    pub grasp_base_waits: bool,
     pub max_step_translation: f64,
     pub max_step_rotation: f64,
     pub checkpoint_every: u32,
@@ -157,6 +158,9 @@ pub(crate) fn lower_training(lowerer: &mut Lowerer, training: Option<&TrainingSp
             .map(|v| v.value),
         flow_points: get_u32(|t| &t.flow_points, d::FLOW_POINTS),
         flow_action_scale: get_f64(|t| &t.flow_action_scale, d::FLOW_ACTION_SCALE),
+        grasp_base_waits: training.map_or(d::GRASP_BASE_WAITS, |t| {
+            Lowerer::or(&t.grasp_base_waits, d::GRASP_BASE_WAITS)
+        }),
         max_step_translation: get_f64(|t| &t.max_step_translation, d::MAX_STEP_TRANSLATION),
         max_step_rotation: get_f64(|t| &t.max_step_rotation_deg, d::MAX_STEP_ROTATION_DEG)
             .to_radians(),

@@ -114,6 +114,7 @@ pub fn lower_task(input: &LowerInput) -> Result<Plan, Vec<Diagnostic>> {
             kind: ActionKind::Contact,
             residual_on_goal_flow: true,
             flow_action_scale: training.flow_action_scale,
+            grasp_base_waits: training.grasp_base_waits,
             max_step_translation: training.max_step_translation,
             max_step_rotation: training.max_step_rotation,
             stages,

@@ -44,6 +44,9 @@ pub struct Learner {
     /// Control steps of one episode.
     pub episode_steps: u32,
     pub candidates: usize,
+    /// Whether a grasp's goal-flow base waits while the fingers close (the plan's
+    /// `action_space.grasp_base_waits`).
+    pub grasp_waits: bool,
 }
 
 impl Learner {
@@ -99,6 +102,7 @@ impl Learner {
             max_rotation: space.max_step_rotation as f32,
             episode_steps,
             candidates: space.sampler.candidates.max(1) as usize,
+            grasp_waits: space.grasp_base_waits,
             vec_env,
         })
     }
@@ -111,19 +115,30 @@ impl Learner {
     /// the step limits, plus the down-scaled goal-flow vector when the actions are residuals.
     /// A push's base is the flow's horizontal part: a pushed object moves along its support, and
     /// the flow's vertical part (a lift goal) would only take the closed gripper off the object.
-    pub(crate) fn action(&self, env: usize, raw: &[f32], contact: Option<ContactKind>) -> Action {
+    /// A grasp has no base while its fingers are closing ([`crate::env::Env::gripper_closing`]): the
+    /// residuals alone move it until the fingers squeeze the object or close on nothing.
+    pub fn action(&self, env: usize, raw: &[f32], contact: Option<ContactKind>) -> Action {
         let c = |i: usize| raw[i].clamp(-1.0, 1.0);
         let mut translation = Vector::new(c(0), c(1), c(2)) * self.max_translation;
         let mut rotation = Vector::new(c(3), c(4), c(5)) * self.max_rotation;
         if self.residual
             && let Ok(e) = self.vec_env.env(env)
         {
-            let (mut flow_t, flow_r) = e.goal_flow_vector(self.vec_env.context());
+            let context = self.vec_env.context();
+            let (mut flow_t, flow_r) = e.goal_flow_vector(context);
             if contact == Some(ContactKind::Push) {
                 flow_t.z = 0.0;
             }
-            translation += flow_t * self.flow_scale;
-            rotation += flow_r * self.flow_scale;
+            // A grasp's base waits for its fingers: moved while they close, the gripper
+            // leaves the object behind or closes on it somewhere else (docs/learning.md,
+            // "A grasp's base waits for its fingers").
+            let waits = self.grasp_waits
+                && contact == Some(ContactKind::Grasp)
+                && e.gripper_closing(context);
+            if !waits {
+                translation += flow_t * self.flow_scale;
+                rotation += flow_r * self.flow_scale;
+            }
         }
         Action {
             translation: translation.to_array(),

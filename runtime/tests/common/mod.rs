@@ -33,6 +33,7 @@ pub fn train_config(goal: Pose, success: SuccessConfig, articulated: bool) -> Tr
             kind: ActionKind::Contact,
             residual_on_goal_flow: true,
             flow_action_scale: 0.1,
+            grasp_base_waits: false,
             max_step_translation: 0.02,
             max_step_rotation: 10f64.to_radians(),
             stages: vec![],
@@ -189,6 +190,28 @@ pub fn can_upright() -> EnvConfig {
         sim_config("can", pose, 0.2),
         train_config(goal, success, false),
     )
+}
+
+/// The tea bottle (24 cm tall, 7 cm across, its neck 2.6 cm across for the top 4 cm) standing
+/// on the table at (0.55, 0), goal 10 cm along −x (towards the robot), one grasp stage of 10
+/// steps, the default flow scale.
+pub fn bottle_pull() -> EnvConfig {
+    let pose = Pose {
+        position: [0.55, 0.0, 0.1205],
+        quat_wxyz: [1.0, 0.0, 0.0, 0.0],
+    };
+    let goal = Pose {
+        position: [-0.10, 0.0, 0.0],
+        quat_wxyz: [1.0, 0.0, 0.0, 0.0],
+    };
+    let mut train = train_config(goal, position_success(0.03), false);
+    train.action_space.stages = vec![StageConfig {
+        name: "pull".into(),
+        contacts: vec![ContactKind::Grasp],
+        policy_steps: 10,
+    }];
+    train.action_space.flow_action_scale = defaults::FLOW_ACTION_SCALE;
+    config(sim_config("bottle", pose, 0.2), train)
 }
 
 /// open_microwave: the microwave URDF fixed at its scene pose, the door hinge tracked.
