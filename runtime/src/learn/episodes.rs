@@ -115,8 +115,9 @@ impl Learner {
     /// the step limits, plus the down-scaled goal-flow vector when the actions are residuals.
     /// A push's base is the flow's horizontal part: a pushed object moves along its support, and
     /// the flow's vertical part (a lift goal) would only take the closed gripper off the object.
-    /// A grasp has no base while its fingers are closing ([`crate::env::Env::gripper_closing`]): the
-    /// residuals alone move it until the fingers squeeze the object or close on nothing.
+    /// With the plan's `grasp_base_waits`, a grasp has no base while its fingers are closing
+    /// ([`crate::env::Env::gripper_closing`]): the residuals alone move it until the fingers
+    /// squeeze the object or close on nothing.
     pub fn action(&self, env: usize, raw: &[f32], contact: Option<ContactKind>) -> Action {
         let c = |i: usize| raw[i].clamp(-1.0, 1.0);
         let mut translation = Vector::new(c(0), c(1), c(2)) * self.max_translation;
@@ -129,9 +130,9 @@ impl Learner {
             if contact == Some(ContactKind::Push) {
                 flow_t.z = 0.0;
             }
-            // A grasp's base waits for its fingers: moved while they close, the gripper
-            // leaves the object behind or closes on it somewhere else (docs/learning.md,
-            // "A grasp's base waits for its fingers").
+            // A grasp's base may wait for its fingers: moved while they close, the gripper
+            // can leave the object behind or close on it somewhere else (docs/learning.md,
+            // "A grasp's base may wait for its fingers").
             let waits = self.grasp_waits
                 && contact == Some(ContactKind::Grasp)
                 && e.gripper_closing(context);
