@@ -23,6 +23,8 @@ pub struct LinkModel {
     /// The link's pose at the rest configuration (every joint at 0, clamped into its limits).
     pub world_from_link_at_rest: Pose,
     pub shapes: Vec<(Pose, SharedShape)>,
+    /// The shapes as the link's one collider (`world::one_collider`); `None` without shapes.
+    pub collider: Option<SharedShape>,
     pub mass_properties: Option<MassProperties>,
     pub fixed: bool,
 }
@@ -234,18 +236,21 @@ impl ArticulationModel {
                     com.rotation,
                 )
             });
+            let shapes = match parts {
+                None => urdf::link_shapes(link, &source.dir, mesh_use)?,
+                Some((parts, plan_dir)) => match parts.iter().find(|p| p.link == link.name) {
+                    Some(part) => part_shapes(part, plan_dir, mesh_use)?,
+                    // A link no region names has no geometry of the fitted mesh.
+                    None => Vec::new(),
+                },
+            };
             links.push(LinkModel {
                 name: link.name.clone(),
                 world_from_link_at_rest: world_from_link[i]
                     .ok_or_else(|| structure(format!("has the link `{}` detached", link.name)))?,
-                shapes: match parts {
-                    None => urdf::link_shapes(link, &source.dir, mesh_use)?,
-                    Some((parts, plan_dir)) => match parts.iter().find(|p| p.link == link.name) {
-                        Some(part) => part_shapes(part, plan_dir, mesh_use)?,
-                        // A link no region names has no geometry of the fitted mesh.
-                        None => Vec::new(),
-                    },
-                },
+                collider: (!shapes.is_empty())
+                    .then(|| crate::world::one_collider(shapes.iter().cloned())),
+                shapes,
                 mass_properties,
                 fixed,
             });
@@ -273,10 +278,9 @@ impl ArticulationModel {
                 builder = builder.additional_mass_properties(mprops);
             }
             let body = world.insert_body(builder);
-            for (link_from_shape, shape) in &link.shapes {
+            if let Some(shape) = &link.collider {
                 world.insert_collider(
                     ColliderBuilder::new(shape.clone())
-                        .position(*link_from_shape)
                         .density(if link.mass_properties.is_some() {
                             0.0
                         } else {

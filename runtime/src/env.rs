@@ -896,17 +896,24 @@ impl Env {
         let is_object = |role: &ColliderRole| *role == ColliderRole::Object;
         let objects = obstacles.iter().filter(|(_, role)| is_object(role));
         let others = obstacles.iter().filter(|(_, role)| !is_object(role));
-        let items = objects
-            .chain(others)
-            .filter_map(|&(handle, role)| {
-                let collider = self.world.physics.colliders.get(handle)?;
-                Some(Obstacle::new(
+        let mut items = Vec::new();
+        for &(handle, role) in objects.chain(others) {
+            let Some(collider) = self.world.physics.colliders.get(handle) else {
+                continue;
+            };
+            // A body's pieces are one compound collider in the world (`world::one_collider`);
+            // the teleport is tested against each piece, with its own bounding boxes.
+            match collider.shape().as_compound() {
+                Some(compound) => items.extend(compound.shapes().iter().map(|(pose, piece)| {
+                    Obstacle::new(*collider.position() * *pose, piece.clone(), role)
+                })),
+                None => items.push(Obstacle::new(
                     *collider.position(),
                     collider.shared_shape().clone(),
                     role,
-                ))
-            })
-            .collect();
+                )),
+            }
+        }
         Obstacles { items }
     }
 

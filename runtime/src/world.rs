@@ -78,6 +78,9 @@ pub struct ObjectModel {
     pub pieces: Vec<(SharedShape, f32)>,
     /// Each piece's mass properties, computed once per scene (see [`collider_mass_properties`]).
     pub piece_properties: Vec<MassProperties>,
+    /// What the world simulates: one collider of all the pieces (a compound when there are
+    /// several) with their summed mass properties. See [`one_collider`].
+    pub collider: (SharedShape, MassProperties),
     pub friction: f32,
     pub restitution: f32,
 }
@@ -87,13 +90,38 @@ impl ObjectModel {
         let piece_properties = pieces
             .iter()
             .map(|(shape, mass)| collider_mass_properties(shape, Some(*mass)))
-            .collect();
+            .collect::<Vec<MassProperties>>();
+        let shape = one_collider(
+            pieces
+                .iter()
+                .map(|(shape, _)| (Pose::IDENTITY, shape.clone())),
+        );
+        let collider = (shape, piece_properties.iter().copied().sum());
         ObjectModel {
             pieces,
             piece_properties,
+            collider,
             friction,
             restitution,
         }
+    }
+}
+
+/// One collider shape for a body's convex pieces: the piece itself when there is one, else a
+/// compound of them.
+///
+/// One collider, not one per piece, because rapier clusters the contact manifolds of a collider
+/// pair that share a normal (`IntegrationParameters::contact_clustering`): a bowl of 16 pieces
+/// resting on the table is then solved with at most 4 contact points per contact plane instead
+/// of up to 4 per piece touching it, and the broad phase tracks one box instead of 16. Measured
+/// on slide_bowl (docs/benchmarks.md, "One collider per body"): +35-75 % physics steps/s on a
+/// contact-rich push, +85 % with random contact actions, and the time to the confirmed threshold
+/// halved, with the same final success.
+pub fn one_collider(pieces: impl IntoIterator<Item = (Pose, SharedShape)>) -> SharedShape {
+    let mut pieces: Vec<(Pose, SharedShape)> = pieces.into_iter().collect();
+    match pieces.len() {
+        1 if pieces[0].0 == Pose::IDENTITY => pieces.remove(0).1,
+        _ => SharedShape::compound(pieces),
     }
 }
 
@@ -429,16 +457,15 @@ impl World {
         }
         let object = scene.object.as_ref().map(|model| {
             let body = physics.insert_body(RigidBodyBuilder::dynamic().pose(world_from_object));
-            for ((shape, _), props) in model.pieces.iter().zip(&model.piece_properties) {
-                let handle = physics.insert_collider(
-                    ColliderBuilder::new(shape.clone())
-                        .mass_properties(*props)
-                        .friction(model.friction)
-                        .restitution(model.restitution),
-                    Some(body),
-                );
-                obstacles.push((handle, ColliderRole::Object));
-            }
+            let (shape, props) = &model.collider;
+            let handle = physics.insert_collider(
+                ColliderBuilder::new(shape.clone())
+                    .mass_properties(*props)
+                    .friction(model.friction)
+                    .restitution(model.restitution),
+                Some(body),
+            );
+            obstacles.push((handle, ColliderRole::Object));
             body
         });
         let articulation = scene.articulation.as_ref().map(|model| {
@@ -534,6 +561,90 @@ mod tests {
     }
 
     const GRAVITY: Vector = Vector::new(0.0, 0.0, -9.81);
+
+    /// A 4 cm cube made of eight 2 cm cubes, each a convex piece of 25 g.
+    fn eight_piece_cube() -> ObjectModel {
+        let mut pieces = Vec::new();
+        for corner in 0..8 {
+            let [x, y, z] = [corner & 1, (corner >> 1) & 1, corner >> 2].map(|b| b as f32 - 0.5);
+            let points: Vec<Vector> = (0..8)
+                .map(|k| {
+                    let [a, b, c] = [k & 1, (k >> 1) & 1, k >> 2].map(|b| b as f32 - 0.5);
+                    Vector::new(0.02 * (x + a), 0.02 * (y + b), 0.02 * (z + c))
+                })
+                .collect();
+            let Some(piece) = SharedShape::convex_hull(&points) else {
+                panic!("a cube's hull");
+            };
+            pieces.push((piece, 0.025));
+        }
+        ObjectModel::new(pieces, 0.8, 0.0)
+    }
+
+    #[test]
+    fn a_body_of_many_pieces_is_one_collider_with_their_mass() {
+        let object = eight_piece_cube();
+        let (shape, props) = &object.collider;
+        let Some(compound) = shape.as_compound() else {
+            panic!("eight pieces make a compound");
+        };
+        assert_eq!(compound.shapes().len(), 8);
+        assert!((props.mass() - 0.2).abs() < 1e-6, "mass {}", props.mass());
+        // The pieces' centre of mass is the cube's centre; the inertia that of a 4 cm cube.
+        assert!(props.local_com.length() < 1e-6, "com {:?}", props.local_com);
+        let expected = 0.2 * (0.04f32 * 0.04 + 0.04 * 0.04) / 12.0;
+        let inertia = props.principal_inertia();
+        for k in 0..3 {
+            assert!(
+                (inertia[k] - expected).abs() < 1e-3 * expected,
+                "{inertia:?}"
+            );
+        }
+        // One piece stays itself: nothing to cluster.
+        let single = cube_object(0.02);
+        assert!(single.collider.0.as_compound().is_none());
+    }
+
+    #[test]
+    fn a_many_piece_body_rests_on_its_support() {
+        let object = eight_piece_cube();
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = GRAVITY;
+        physics.integration_parameters.dt = 0.005;
+        physics
+            .integration_parameters
+            .normalized_contact_recycle_distance = 1e-3;
+        let ground = physics.insert_body(RigidBodyBuilder::fixed());
+        physics.insert_collider(
+            ColliderBuilder::cuboid(0.5, 0.5, 0.01)
+                .translation(Vector::new(0.0, 0.0, -0.01))
+                .friction(0.8),
+            Some(ground),
+        );
+        let start = Pose::from_translation(Vector::new(0.0, 0.0, 0.0205));
+        let body = physics.insert_body(RigidBodyBuilder::dynamic().pose(start));
+        let (shape, props) = &object.collider;
+        physics.insert_collider(
+            ColliderBuilder::new(shape.clone())
+                .mass_properties(*props)
+                .friction(0.8),
+            Some(body),
+        );
+        for _ in 0..400 {
+            physics.step();
+        }
+        let Some(end) = physics.bodies.get(body).map(|b| *b.position()) else {
+            panic!("the body is there");
+        };
+        let moved = end.translation - start.translation;
+        assert!(moved.z.abs() < 1.5e-3, "settled {} m", moved.z);
+        assert!(moved.x.hypot(moved.y) < 1e-4, "slid {moved:?}");
+        assert!(
+            end.rotation.to_scaled_axis().length() < 1e-3,
+            "tilted {}",
+            end.rotation.to_scaled_axis().length()
+        );
+    }
 
     #[test]
     fn an_object_sunk_into_its_support_is_lifted_onto_it() {
