@@ -111,12 +111,16 @@ the table below assumes), and the same model moves by 0.03–0.1 between protoco
 test sets (GSO, OmniObject3D) are household objects of every shape, and TripoSR's and SPAR3D's
 drop simple boxes and cylinders.
 
-**Where `typical` stands** (table below): Chamfer 0.043–0.079 and F-score 0.72–0.91 in
+**Where `typical` stands** (table below): Chamfer 0.029–0.070 and F-score 0.73–0.99 in
 [-1, 1]³. That is below the published Chamfer range as we compute it (the mean of the two
-directions; evaluations that add the two directions, as many do, would read 0.086–0.158,
-inside it for five of seven: not the bowl and the tea bottle) and milder than the published F-score for all seven tasks (the can, at
-0.73, and the microwave, at 0.72, come nearest). `hard` reaches the published range for the can
-(0.121 / 0.44) and the microwave (0.105 / 0.58). Why not further: the stand-in keeps the seen
+directions; evaluations that add the two directions, as many do, would read 0.058–0.140,
+inside it for four of seven: the can, the tea bottle, the tumbler and the microwave; the bowl at
+0.099 just under) and milder than the published F-score for all seven tasks (the microwave, at
+0.73, comes nearest). `hard` reaches the published range for the can (0.110 / 0.49); the
+microwave's F-score (0.69) is inside it, its Chamfer (0.092) just under. Every stand-in stands
+on at least 78 % of its object's base (the test `objects_seen_standing_keep_their_base`; until
+2026-12-17 the invented bases left the bottles standing on 15–20 % of theirs, docs/benchmarks.md,
+"The stand-ins' bases"). Why not further: the stand-in keeps the seen
 side exact (the issue's rule, and what a metric fit needs), while the published models also err
 on the side they saw (low-resolution triplanes, the input view re-synthesised), and their test
 sets are household objects of every shape, not the simple primitives here (a box, cylinders, a
@@ -126,8 +130,8 @@ pick a larger mesh whose flatter side matches the cloud (the bottle in the shelf
 until the fit also ranked its hypotheses by how much of the mesh would lie in space the camera
 saw through (`compiler/src/real2sim/icp.rs`, `align_in_view`); with that ranking the ICP scale
 errors of `typical` against the reference (`zerobot real2sim TASK --json`, `scale_error_rel`)
-are: bowl 2.3 %, tea bottle 2.6 %, bottle 5.2 %, can 9.6 %, book 9.7 %, tumbler 10.9 %,
-microwave 14.7 %.
+are: bowl 2.1 %, tea bottle 4.5 %, microwave 5.7 %, book 6.4 %, can 6.5 %, bottle 7.0 %,
+tumbler 10.9 %.
 "#;
 
 /// The table of every task's stand-in against its reference mesh, all severities.

@@ -20,9 +20,17 @@
 //!    that size removes) are dilated, and gaps narrower than `gap` are closed.
 //! 4. **Smooth** (a Gaussian on the occupancy), extract the surface (marching tetrahedra).
 //! 5. **The invented side drifts**: a smooth one-to-one warp of space, faded in with the distance
-//!    from the seen surface, so the completion is plausible but not the truth.
+//!    from the seen surface, so the completion is plausible but not the truth; faded out again
+//!    near the support, so that an object seen standing keeps standing on its base.
 //! 6. **Proportions and surface noise.** A seeded scale error per axis — along the horizontal
-//!    viewing direction (depth), across it, and vertically — and smooth normal displacement.
+//!    viewing direction (depth), across it, and vertically (about the support, so the object
+//!    still stands where it stood) — and smooth normal displacement, whose dips under the support
+//!    are flattened onto it.
+//!
+//! Image-to-3D models complete objects upright, on a flat base; steps 2, 5 and 6 keep that
+//! (`view::symmetry_planes` admits a plane tilted from vertical only on evidence of the seen side
+//! mapping onto itself; a mirror image under the support does not carve). The test
+//! `objects_seen_standing_keep_their_base` holds every library object to 60 % of its base.
 //!
 //! The caller then normalises it to a unit box and yaws it, as before. `Severity::Mild` is the
 //! earlier stand-in (the true mesh, normalised, yawed, 1.5 % ripple), kept for comparison.
@@ -190,11 +198,14 @@ fn on_grid(
     let hull = Hull::around(&seen, &planes, view, cell);
 
     // Step 2: the observed truth, the shadow kept unless a mirror plane carves it.
+    // Only what the camera observed carves: a mirror image under the support is no evidence,
+    // because a plane that is a symmetry only within the view's tolerance (tilted a few
+    // degrees) sends the base's far edge under the support, and carving there rounded the
+    // bases of standing objects off (a bottle stood on 15 % of its footprint).
     let reflects_into_free = |p: Vec3| {
-        planes.iter().any(|s| {
-            let r = s.plane.reflect(p);
-            view.is_below_support(r) || view.classify(r) == Seen::Free
-        })
+        planes
+            .iter()
+            .any(|s| view.classify(s.plane.reflect(p)) == Seen::Free)
     };
     let first: Vec<bool> = (0..grid.cell_count())
         .map(|n| {
@@ -267,7 +278,11 @@ fn on_grid(
     let unseen = unseen_weight(&grid, &seen, largest);
     let mut drift_random = SplitMix64::new(seed ^ DRIFT_STREAM);
     let mut drift = Drift::new(params.drift * largest, largest, &mut drift_random);
-    let warp = |drift: &Drift, p: Vec3| add(p, scale(drift.at(p), grid.sample(&unseen, p)));
+    let support_band = SUPPORT_BAND * largest;
+    let warp = |drift: &Drift, p: Vec3| {
+        let weight = grid.sample(&unseen, p) * support_fade(view, p, support_band);
+        add(p, scale(drift.at(p), weight))
+    };
     // Keep the warp one-to-one where the surface is (Jacobian determinant ≥ 0.3).
     while drift.amplitude > 1e-3 * largest
         && surface
@@ -283,7 +298,14 @@ fn on_grid(
         .proportion_sigma
         .map(|sigma| (sigma * random.gaussian()).clamp(-2.5 * sigma, 2.5 * sigma));
     let axes = proportion_axes(view);
-    let centre = surface.bbox_center();
+    // About the bounding box's centre across, about the support vertically: the object still
+    // stands where it stood, only taller or shorter.
+    let centre = {
+        let c = surface.bbox_center();
+        let up = axes[2];
+        let lowest = lowest_height(view, &surface);
+        sub(c, scale(up, view.world_from_object.apply(c)[2] - lowest))
+    };
     let stretched = surface.map_vertices(|p| {
         let d = sub(p, centre);
         let moved = axes
@@ -293,6 +315,10 @@ fn on_grid(
         add(centre, moved)
     });
     let noisy = displace(&stretched, params.noise * largest, &mut random);
+    // Nothing of the object below the support it was seen standing on: the noise's dips there
+    // are flattened onto it.
+    let floor = lowest_height(view, &stretched);
+    let noisy = noisy.map_vertices(|p| onto_or_above(view, p, floor));
     let noisy = simplified(noisy, 0.25 * cell);
 
     let observed = truth
@@ -515,6 +541,38 @@ fn unseen_weight(grid: &Grid, seen: &[Vec3], largest: f64) -> Vec<f64> {
             t * t * (3.0 - 2.0 * t)
         })
         .collect()
+}
+
+/// The unseen side's drift fades out over this share of the largest extent above the support:
+/// an object seen standing on a support keeps standing on it, on its whole base. Image-to-3D
+/// models generate objects upright on a flat base; without the fade the drift tipped bases
+/// under the support (a microwave's corner 6 cm under it, a can's side 13 mm) and the object
+/// rested on a point.
+const SUPPORT_BAND: f64 = 0.15;
+
+/// 0 at and under the support, rising smoothly to 1 at `band` above it.
+fn support_fade(view: &View, p: Vec3, band: f64) -> f64 {
+    let height = view.world_from_object.apply(p)[2] - view.support_z;
+    let t = (height / band).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+/// The world height of the lowest vertex of `mesh` (object frame).
+fn lowest_height(view: &View, mesh: &TriMesh) -> f64 {
+    mesh.vertices
+        .iter()
+        .map(|&p| view.world_from_object.apply(p)[2])
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// `p` (object frame), moved straight up onto the world height `floor` when it lies under it.
+fn onto_or_above(view: &View, p: Vec3, floor: f64) -> Vec3 {
+    let below = floor - view.world_from_object.apply(p)[2];
+    if below > 0.0 {
+        add(p, scale(view.up_in_object(), below))
+    } else {
+        p
+    }
 }
 
 /// The random stream of the unseen side's drift (kept apart from the proportion draws).
@@ -751,6 +809,88 @@ mod tests {
         let p95 = distances[distances.len() * 95 / 100];
         assert!(median < 0.0015, "median {median}");
         assert!(p95 < 0.004, "95th percentile {p95}");
+    }
+
+    /// The area (m²) of the convex hull, in world x-y, of the vertices within 3 mm of the lowest
+    /// one at `world_from_object`: what the object stands on. And that lowest height.
+    fn resting_footprint(mesh: &TriMesh, world_from_object: &crate::pose::RigidPose) -> (f64, f64) {
+        let world: Vec<Vec3> = mesh
+            .vertices
+            .iter()
+            .map(|&p| world_from_object.apply(p))
+            .collect();
+        let lowest = world.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+        let mut base: Vec<[f64; 2]> = world
+            .iter()
+            .filter(|p| p[2] < lowest + 0.003)
+            .map(|p| [p[0], p[1]])
+            .collect();
+        base.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+        // Andrew's monotone chain: the lower hull, then the upper.
+        let turn = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+            (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+        };
+        let mut ring: Vec<[f64; 2]> = Vec::new();
+        for pass in [base.clone(), base.iter().rev().copied().collect()] {
+            let start = ring.len();
+            for p in pass {
+                while ring.len() >= start + 2
+                    && turn(ring[ring.len() - 2], ring[ring.len() - 1], p) <= 0.0
+                {
+                    ring.pop();
+                }
+                ring.push(p);
+            }
+            ring.pop();
+        }
+        let area = (0..ring.len())
+            .map(|i| {
+                let (a, b) = (ring[i], ring[(i + 1) % ring.len()]);
+                a[0] * b[1] - b[0] * a[1]
+            })
+            .sum::<f64>()
+            .abs()
+            / 2.0;
+        (area, lowest)
+    }
+
+    #[test]
+    fn objects_seen_standing_keep_their_base() {
+        // Image-to-3D models generate objects upright on a flat base. The stand-in's invented
+        // base once left a bottle standing on 15 % of its footprint (docs/benchmarks.md, "The
+        // stand-ins' bases"); every object of the library now keeps at least 60 % of it, and
+        // nothing of it lies more than 3 mm under the reference's lowest point.
+        let objects = all_objects();
+        for scene in all_scenes(shelf()) {
+            let Some(object) = objects.iter().find(|o| o.name == scene.object) else {
+                panic!("no object {}", scene.object);
+            };
+            let (camera, image) =
+                crate::views::render_scene(&scene, object).unwrap_or_else(|e| panic!("{e}"));
+            let view = crate::scene_view(&scene, object, &image, camera);
+            let Some(params) = Severity::Typical.params() else {
+                panic!("typical has parameters");
+            };
+            let seed = crate::rng::seed_from_name(object.name);
+            let (mesh, _) = from_view(&object.reference, &view, &params, seed)
+                .unwrap_or_else(|e| panic!("{e}"));
+            let (reference, reference_low) =
+                resting_footprint(&object.reference, &view.world_from_object);
+            let (made, low) = resting_footprint(&mesh, &view.world_from_object);
+            assert!(
+                made >= 0.6 * reference,
+                "{}: stands on {:.1} of {:.1} cm²",
+                scene.task,
+                made * 1e4,
+                reference * 1e4
+            );
+            assert!(
+                low >= reference_low - 0.003,
+                "{}: {:.1} mm under the support",
+                scene.task,
+                (reference_low - low) * 1e3
+            );
+        }
     }
 
     /// Occupied length along +x through a point, on a fine grid.

@@ -333,7 +333,7 @@ pub fn symmetry_planes(view: &View, seen: &[Vec3]) -> Vec<PlaneScore> {
     let mut refined: Vec<PlaneScore> = seeds
         .into_iter()
         .map(|s| refine(view, &points, s))
-        .filter(is_symmetry)
+        .filter(|s| is_symmetry(s) && (s.matched >= MIN_TILTED_MATCH || vertical(view, s)))
         .collect();
     refined.sort_by(|a, b| {
         b.matched
@@ -341,6 +341,23 @@ pub fn symmetry_planes(view: &View, seen: &[Vec3]) -> Vec<PlaneScore> {
             .then(a.violated.total_cmp(&b.violated))
     });
     first_distinct(refined, 8.0, 3.0 * view.tolerance, MAX_PLANES)
+}
+
+/// A plane tilted more than [`VERTICAL_DEG`] from vertical is kept only when at least this share
+/// of the seen points' mirror images land back on the seen surface. Image-to-3D models invent the
+/// back as a mirror of the front about a vertical plane; a tilted plane whose mirror images of
+/// the seen side all land in the unseen part (1 % matched, tilted 45-60°, facing the camera) is no
+/// evidence of a symmetry, and carving with it emptied the invented base of the bottles, which
+/// then stood on a quarter of their footprint. A lying can's tilted planes through its axis map
+/// 24-98 % of its seen side onto itself and stay.
+const MIN_TILTED_MATCH: f64 = 0.05;
+
+/// Within this many degrees of vertical, a plane is the mirror a model would guess.
+const VERTICAL_DEG: f64 = 5.0;
+
+/// Whether the plane is vertical in the world within [`VERTICAL_DEG`].
+fn vertical(view: &View, s: &PlaneScore) -> bool {
+    dot(s.plane.normal, normalize(view.up_in_object())).abs() <= VERTICAL_DEG.to_radians().sin()
 }
 
 /// The first `limit` of `ranked` (best first) that are not the same plane as an earlier kept one
