@@ -114,9 +114,9 @@ impl ObjectModel {
 /// pair that share a normal (`IntegrationParameters::contact_clustering`): a bowl of 16 pieces
 /// resting on the table is then solved with at most 4 contact points per contact plane instead
 /// of up to 4 per piece touching it, and the broad phase tracks one box instead of 16. Measured
-/// on slide_bowl (docs/benchmarks.md, "One collider per body"): +35-75 % physics steps/s on a
-/// contact-rich push, +85 % with random contact actions, and the time to the confirmed threshold
-/// halved, with the same final success.
+/// on slide_bowl (docs/benchmarks.md, "One collider per body"; medians of 3 runs): +42 % physics
+/// steps/s on the scripted push, +85 % with random contact actions, and the time to the confirmed
+/// threshold about halved (seeds 0-2), with final success as high or higher.
 pub fn one_collider(pieces: impl IntoIterator<Item = (Pose, SharedShape)>) -> SharedShape {
     let mut pieces: Vec<(Pose, SharedShape)> = pieces.into_iter().collect();
     match pieces.len() {
