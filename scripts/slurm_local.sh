@@ -101,6 +101,14 @@ write_conf() {
   cpus=$(nproc)
   memory=$(awk '/MemTotal/ { printf "%d", $2 / 1024 * 0.9 }' /proc/meminfo)
   mkdir -p "$conf_dir" "$state/ctld" "$state/d" "$log"
+  # Job ids that a fresh machine's Slurm does not repeat: sweep directories are committed with
+  # the ids of the jobs that ran their cells, and a resubmission asks Slurm about those ids, so a
+  # new controller starting again at 1 could meet an old id queued for something else. The first
+  # id is the minutes since the epoch (about 29 million in 2026, under Slurm's MaxJobId of
+  # 67,043,328), fixed when the instance's state is created.
+  if [ ! -s "$state/first_job_id" ]; then
+    echo $(( $(date +%s) / 60 % 60000000 )) > "$state/first_job_id"
+  fi
   cat > "$conf.tmp" <<CONF
 # Written by zerobot's scripts/slurm_local.sh, instance $instance: one node, this machine.
 ClusterName=zerobot-$instance
@@ -128,6 +136,7 @@ JobAcctGatherType=jobacct_gather/none
 AccountingStorageType=accounting_storage/none
 JobCompType=jobcomp/none
 MaxArraySize=10001
+FirstJobId=$(cat "$state/first_job_id")
 SlurmctldTimeout=30
 SlurmdTimeout=30
 InactiveLimit=0
