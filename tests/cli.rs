@@ -135,6 +135,17 @@ fn the_multistage_book_plan_pushes_then_grasps_and_lifts() {
     assert!(!waits.variants[1].train.action_space.grasp_base_waits);
     let written = serde_json::to_string(&waits).unwrap();
     assert_eq!(written.matches("\"grasp_base_waits\":true").count(), 1);
+
+    // CCD is off by default and written so; a plan from before the key (when CCD was always on)
+    // reads as on.
+    assert!(plan.variants.iter().all(|v| !v.sim.ccd));
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for variant in json["variants"].as_array_mut().unwrap() {
+        assert_eq!(variant["sim"]["ccd"], false);
+        variant["sim"].as_object_mut().unwrap().remove("ccd");
+    }
+    let older: zerobot_compiler::Plan = serde_json::from_value(json).unwrap();
+    assert!(older.variants.iter().all(|v| v.sim.ccd));
 }
 
 #[test]

@@ -19,6 +19,11 @@ pub const TABLE_CENTRE: [f64; 3] = [0.5, 0.0, -0.02];
 pub const PHYSICS_DT: f64 = 0.005;
 pub const CONTROL_DT: f64 = 0.05;
 pub const SOLVER_ITERATIONS: u32 = 4;
+/// rapier's continuous collision detection (CCD) is off by default: at these tasks' speeds
+/// (the palm moves at most 2 mm per 5 ms step) speculative contacts catch every approach, and
+/// the sweeps were about a quarter of a contact-rich step (docs/benchmarks.md, "The allocator and
+/// CCD"). `sim.ccd: true` turns it on for fast objects.
+pub const CCD: bool = false;
 pub const DROP_HEIGHT: f64 = 0.005;
 pub const GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 

@@ -82,6 +82,12 @@ pub struct Pose {
     pub quat_wxyz: [f64; 4],
 }
 
+/// `SimConfig::ccd` of a plan that does not name it: compiled before 2026-12-22, when CCD was
+/// always on.
+fn ccd_in_older_plans() -> bool {
+    true
+}
+
 impl Pose {
     pub const IDENTITY: Pose = Pose {
         position: [0.0; 3],
@@ -97,6 +103,10 @@ pub struct SimConfig {
     /// Physics steps per control step (`control_dt / physics_dt`).
     pub substeps: u32,
     pub solver_iterations: u32,
+    /// rapier's continuous collision detection: fast dynamic bodies swept against fixed ones. A
+    /// plan written before the key existed was simulated with it on, and reads so.
+    #[serde(default = "ccd_in_older_plans")]
+    pub ccd: bool,
     pub gravity: [f64; 3],
     pub object: ObjectBody,
     pub view: Option<ViewConfig>,

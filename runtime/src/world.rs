@@ -330,13 +330,15 @@ impl Scene {
         // mush: the fingers sank 3 cm into the can and squeezed it out. 120 Hz (with the
         // fingers' reflected mass, see `gripper::MIN_FINGER_MASS`) leaves ~1 mm.
         integration.contact_softness.natural_frequency = 120.0;
-        // rapier 0.36 sweeps every fast dynamic body (CCD) whether or not it asked for it; a
-        // fingertip moving with the palm is "fast" against its thinnest extent, and each sweep
-        // recomputed each convex piece's centroid from its triangles (the vendored rapier caches
-        // it, docs/runtime.md). Turning CCD off
-        // (`max_ccd_substeps = 0`) steps 27 % faster and leaves a scripted push bit-identical,
-        // but changes training from the first iteration: kept on until that is measured
-        // (docs/benchmarks.md).
+        // rapier 0.36 sweeps every fast dynamic body (CCD) whether or not it asked for it: a
+        // fingertip moving with the palm is "fast" against its thinnest extent. Off unless the
+        // plan asks (`sim.ccd`): at the palm's speeds speculative contacts catch every approach,
+        // the scripted push is bit-identical either way, the sweeps were about a quarter of its
+        // step, and slide_bowl learns as fast or faster without them over 5 seeds
+        // (docs/benchmarks.md, "The allocator and CCD").
+        if !sim.ccd {
+            integration.max_ccd_substeps = 0;
+        }
         Ok(Arc::new(Scene {
             config: config.clone(),
             object,

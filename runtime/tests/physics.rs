@@ -43,6 +43,44 @@ fn resting_bowl_stays_put_for_five_seconds() {
     assert!(drift < 1e-3, "drift {drift} m");
 }
 
+/// The bowl lifted 10 cm and thrown down at the table at 200 m/s: 1 m per 5 ms physics step, so
+/// one step takes it from above the table to wholly below the 4 cm slab with no contact in
+/// between. Without continuous collision detection (the default, `sim.ccd: false`) it passes
+/// through; with it the sweep stops it at the table top (from where it bounces).
+#[test]
+fn ccd_stops_an_object_thrown_at_the_table_and_is_off_by_default() {
+    assert!(!common::slide_bowl().sim.ccd);
+    // (resting height, height after one control step of the throw)
+    let throw = |ccd: bool| {
+        let mut config = common::slide_bowl();
+        config.sim.ccd = ccd;
+        let mut vec_env = VecEnv::new(&config, 1, Some(1)).expect("scene");
+        vec_env.set_auto_reset(false);
+        let resting = vec_env.object_pose(0).expect("pose").translation.z;
+        {
+            let env = vec_env.env_mut(0).expect("env");
+            let object = env.world.object.expect("object");
+            let body = &mut env.world.physics.bodies[object];
+            let lifted = body.translation() + Vector::new(0.0, 0.0, 0.1);
+            body.set_translation(lifted, true);
+            body.set_linvel(Vector::new(0.0, 0.0, -200.0), true);
+        }
+        vec_env.step(&[hold(false)]).expect("step");
+        (resting, vec_env.object_pose(0).expect("pose").translation.z)
+    };
+    let (resting, without) = throw(false);
+    let (_, with) = throw(true);
+    assert!(
+        without < resting - 0.5,
+        "without CCD the bowl ends at z = {without} m (resting at {resting}), not through the table"
+    );
+    // Stopped at the table top, it may bounce: what CCD guarantees is that it stays above.
+    assert!(
+        with > resting - 0.01,
+        "with CCD the bowl ends at z = {with} m, through the table (resting at {resting})"
+    );
+}
+
 #[test]
 fn gripper_pushing_the_bowl_moves_it_in_the_push_direction() {
     let mut vec_env = VecEnv::new(&common::slide_bowl(), 1, Some(1)).expect("scene");

@@ -34,6 +34,12 @@ pub struct SimSpec {
     #[serde(default)]
     #[schemars(range(min = 1))]
     pub solver_iterations: Option<Sp<u32>>,
+    /// Continuous collision detection (rapier's CCD: a dynamic body that moves more than half its
+    /// thinnest extent in one step is swept against the fixed bodies). For objects that move
+    /// fast, e.g. thrown or falling far; at a palm's speeds speculative contacts suffice and the
+    /// sweeps cost about a quarter of a contact-rich step. Default false.
+    #[serde(default)]
+    pub ccd: Option<Sp<bool>>,
     /// The object is dropped from this height above its resting pose at reset, metres, and
     /// settles before the episode starts (avoids interpenetration). Default 0.005.
     #[serde(default)]

@@ -7,12 +7,14 @@ use super::Lowerer;
 use crate::defaults as d;
 use crate::plan::{CemConfig, PpoConfig, ResetConfig, SamplerConfig};
 
-/// Physics rates: `(physics_dt, control_dt, substeps, solver_iterations, drop_height)`.
+/// Physics rates and solver settings: `(physics_dt, control_dt, substeps, solver_iterations, ccd,
+/// drop_height)`.
 pub(crate) struct Rates {
     pub physics_dt: f64,
     pub control_dt: f64,
     pub substeps: u32,
     pub solver_iterations: u32,
+    pub ccd: bool,
     pub drop_height: f64,
 }
 
@@ -43,6 +45,7 @@ pub(crate) fn lower_rates(lowerer: &mut Lowerer, sim: Option<&SimSpec>) -> Rates
         solver_iterations: sim.map_or(d::SOLVER_ITERATIONS, |s| {
             Lowerer::or(&s.solver_iterations, d::SOLVER_ITERATIONS)
         }),
+        ccd: sim.map_or(d::CCD, |s| Lowerer::or(&s.ccd, d::CCD)),
         drop_height: sim.map_or(d::DROP_HEIGHT, |s| {
             Lowerer::or(&s.drop_height, d::DROP_HEIGHT)
         }),

@@ -84,6 +84,7 @@ pub fn lower_task(input: &LowerInput) -> Result<Plan, Vec<Diagnostic>> {
         control_dt: rates.control_dt,
         substeps: rates.substeps,
         solver_iterations: rates.solver_iterations,
+        ccd: rates.ccd,
         gravity: defaults::GRAVITY,
         object: ObjectBody {
             name: object.name.clone(),

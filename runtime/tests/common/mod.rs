@@ -80,6 +80,7 @@ pub fn sim_config(object: &str, world_from_object: Pose, mass: f64) -> SimConfig
         control_dt: defaults::CONTROL_DT,
         substeps: (defaults::CONTROL_DT / defaults::PHYSICS_DT).round() as u32,
         solver_iterations: defaults::SOLVER_ITERATIONS,
+        ccd: defaults::CCD,
         gravity: [0.0, 0.0, -9.81],
         object: ObjectBody {
             name: object.into(),
