@@ -148,6 +148,10 @@ pub struct BenchMujocoArgs {
     pub steps: usize,
     #[arg(long, default_value_t = 2, value_parser = crate::commands::threads_flag)]
     pub threads: usize,
+    /// Timed pushes (each in freshly built worlds); the best rate counts, as on MuJoCo's side
+    /// (`scripts/mujoco_side_by_side.py --repeats`, default 3).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub repeats: u32,
     /// The push's forward step per control step, metres (default: the plan's step limit). A
     /// slow push keeps the object against the fingers: the agreement check's motion.
     #[arg(long, value_parser = push_step_flag)]
@@ -194,19 +198,40 @@ pub fn bench_mujoco(args: &BenchMujocoArgs) -> ExitCode {
     for note in notes {
         eprintln!("note: {note}");
     }
-    let recording = match zerobot_runtime::bench::bench_push(
-        &prepared.config,
-        args.envs,
-        args.threads,
-        args.steps,
-        zerobot_runtime::bench::PushStyle {
-            step: args.push_step,
-            open_fingers: !args.closed_fingers,
-        },
-    ) {
+    let push = || {
+        zerobot_runtime::bench::bench_push(
+            &prepared.config,
+            args.envs,
+            args.threads,
+            args.steps,
+            zerobot_runtime::bench::PushStyle {
+                step: args.push_step,
+                open_fingers: !args.closed_fingers,
+            },
+        )
+    };
+    let mut recording = match push() {
         Ok(r) => r,
         Err(e) => return fail(e.to_string()),
     };
+    // The best of `repeats` timed pushes, as MuJoCo's side counts its best rollout: on a shared
+    // or throttled machine one run's rate varies by tens of percent. Every push is the same
+    // motion from the same start, so each must end where the first did.
+    let mut rates = vec![recording.physics_steps_per_s];
+    for _ in 1..args.repeats {
+        let again = match push() {
+            Ok(r) => r,
+            Err(e) => return fail(e.to_string()),
+        };
+        if again.object_end.position != recording.object_end.position {
+            return fail(format!(
+                "a repeated push ended elsewhere ({:?} against {:?}): the simulation is not deterministic",
+                again.object_end.position, recording.object_end.position
+            ));
+        }
+        rates.push(again.physics_steps_per_s);
+    }
+    recording.physics_steps_per_s = rates.iter().copied().fold(0.0, f64::max);
     if !recording.pushed {
         return fail(
             "the scripted policy found no push for this task (its goal is not a horizontal \
@@ -227,13 +252,19 @@ pub fn bench_mujoco(args: &BenchMujocoArgs) -> ExitCode {
         );
         ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
     };
+    let all_rates = rates
+        .iter()
+        .map(|r| format!("{r:.0}"))
+        .collect::<Vec<_>>()
+        .join(", ");
     println!(
-        "zerobot  {task_name}: {} envs × {} control steps ({} physics steps each), {} threads: {:.0} physics steps/s; object pushed {:.1} mm (envs agree within {:.2} mm)",
+        "zerobot  {task_name}: {} envs × {} control steps ({} physics steps each), {} threads: {:.0} physics steps/s (best of {}: {all_rates}); object pushed {:.1} mm (envs agree within {:.2} mm)",
         recording.envs,
         recording.control_steps,
         recording.motion.len(),
         recording.threads,
         recording.physics_steps_per_s,
+        rates.len(),
         moved * 1e3,
         recording.end_spread_m * 1e3
     );
