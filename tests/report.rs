@@ -305,3 +305,44 @@ fn no_runs_yet_gives_a_summary_and_no_figures() {
         "{md}"
     );
 }
+
+#[test]
+fn the_notes_name_the_machines_and_the_cells_that_mix_them() {
+    let markdown = |records: &[zerobot::sweep::results::RunRecord]| {
+        let dir = tempfile::tempdir().unwrap();
+        let summary = write_report(records, 0, dir.path()).unwrap();
+        std::fs::read_to_string(&summary.markdown).unwrap()
+    };
+    let (mut records, _) = read(&fixture()).unwrap();
+    // The fixture's records are from before the field: one "machine", not recorded.
+    let md = markdown(&records);
+    assert!(md.contains("- Machine: not recorded (16 runs)."), "{md}");
+
+    for r in &mut records {
+        r.machine = Some("AMD EPYC, 2 cores".into());
+    }
+    let md = markdown(&records);
+    assert!(
+        md.contains("- Machine: AMD EPYC, 2 cores (16 runs)."),
+        "{md}"
+    );
+
+    // One run of slide_bowl / zerobot trained elsewhere: that cell, and only it, is named.
+    let other = records
+        .iter_mut()
+        .find(|r| r.task == "slide_bowl" && r.variant == "zerobot" && r.group == "default")
+        .unwrap();
+    other.machine = Some("Intel Xeon, 2 cores".into());
+    let md = markdown(&records);
+    assert!(
+        md.contains(
+            "- **Machines: 2** — AMD EPYC, 2 cores (15 runs); Intel Xeon, 2 cores (1 run). \
+             Wall-clock times"
+        ),
+        "{md}"
+    );
+    assert!(
+        md.contains("cells with runs from several: slide_bowl / zerobot."),
+        "{md}"
+    );
+}

@@ -265,6 +265,45 @@ pub(crate) struct RunInfo {
     /// stopped on the greedy window.
     #[serde(default = "greedy_window")]
     pub(crate) stopping: Stopping,
+    /// The machine the run trained on ([`machine`]); `A then B` when it was resumed on another.
+    /// Absent in runs started before the field.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(crate) machine: Option<String>,
+}
+
+impl RunInfo {
+    /// Notes that the run goes on on this machine: `machine` becomes `A then B` when this one,
+    /// B, is not the one it last ran on. Whether it changed (then `run.json` is to be rewritten).
+    pub(crate) fn note_machine(&mut self) -> bool {
+        let Some(recorded) = &self.machine else {
+            return false;
+        };
+        let here = machine();
+        let last = recorded.rsplit(" then ").next().unwrap_or(recorded);
+        if last == here {
+            return false;
+        }
+        self.machine = Some(format!("{recorded} then {here}"));
+        true
+    }
+}
+
+/// This machine as run records name it: the CPU model (`/proc/cpuinfo`'s first `model name`,
+/// else the architecture) and the cores this process may use, e.g. `AMD EPYC, 2 cores`. Runs'
+/// wall-clock times are comparable only on the same machine; the sweep report says when its runs
+/// come from several.
+pub(crate) fn machine() -> String {
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|text| {
+            text.lines()
+                .filter(|l| l.starts_with("model name"))
+                .find_map(|l| l.split_once(':').map(|(_, v)| v.trim().to_string()))
+        })
+        .filter(|m| !m.is_empty())
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    format!("{model}, {cores} core{}", if cores == 1 { "" } else { "s" })
 }
 
 fn greedy_window() -> Stopping {
@@ -303,6 +342,12 @@ pub fn train(args: &TrainArgs) -> ExitCode {
             Ok((mut info, plan)) => {
                 if let Some(limit) = args.time_limit {
                     info.time_limit_s = limit;
+                }
+                if info.note_machine() {
+                    let json = serde_json::to_string_pretty(&info).unwrap_or_default() + "\n";
+                    if let Err(e) = write_atomic(&run_dir.join("run.json"), json.as_bytes()) {
+                        return fail(e);
+                    }
                 }
                 (info, plan, run_dir.clone(), true)
             }
@@ -352,6 +397,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
             envs: args.envs,
             to_horizon: args.episode_end == EpisodeEndArg::Horizon,
             stopping: args.stopping_rule(),
+            machine: Some(machine()),
         };
         let plan_json = zerobot_compiler::plan_json(&prepared.plan);
         let info_json = serde_json::to_string_pretty(&info).unwrap_or_default() + "\n";

@@ -1327,6 +1327,7 @@ fn markdown_report(sweep: &Sweep<'_>, skipped: usize, figures: &[FigureSummary])
          learning curves hold a run at its last value after it stopped and show the mean over \
          runs with a 95 % Student-t interval, clamped to [0, 100 %]."
     );
+    let _ = writeln!(md, "{}", machines_note(sweep));
     if !transfer_fallbacks.is_empty() {
         let _ = writeln!(
             md,
@@ -1338,6 +1339,52 @@ fn markdown_report(sweep: &Sweep<'_>, skipped: usize, figures: &[FigureSummary])
         }
     }
     md
+}
+
+/// The machines the runs trained on, and where a cell's runs come from more than one: wall-clock
+/// times (the time columns, the cumulative figure, the learning curves) compare only within one
+/// machine.
+fn machines_note(sweep: &Sweep<'_>) -> String {
+    const UNRECORDED: &str = "not recorded";
+    let machine = |r: &RunRecord| r.machine.clone().unwrap_or_else(|| UNRECORDED.to_owned());
+    let mut runs_on: BTreeMap<String, usize> = BTreeMap::new();
+    for record in sweep.records {
+        *runs_on.entry(machine(record)).or_default() += 1;
+    }
+    let list = runs_on
+        .iter()
+        .map(|(m, n)| format!("{m} ({n} run{})", if *n == 1 { "" } else { "s" }))
+        .collect::<Vec<_>>()
+        .join("; ");
+    if runs_on.len() <= 1 {
+        return format!("- Machine: {list}.");
+    }
+    let mixed: Vec<String> = sweep
+        .tasks
+        .iter()
+        .enumerate()
+        .flat_map(|(t, task)| {
+            sweep
+                .methods
+                .iter()
+                .enumerate()
+                .filter_map(move |(m, method)| {
+                    let runs = sweep.cell(t, m);
+                    let machines: BTreeSet<String> = runs.iter().copied().map(machine).collect();
+                    (machines.len() > 1).then(|| format!("{task} / {}", method.label))
+                })
+        })
+        .collect();
+    let cells = if mixed.is_empty() {
+        "every cell's runs come from one machine".to_owned()
+    } else {
+        format!("cells with runs from several: {}", mixed.join(", "))
+    };
+    format!(
+        "- **Machines: {}** — {list}. Wall-clock times (the time columns, the cumulative figure, \
+         the learning curves) compare only between runs on the same machine; {cells}.",
+        runs_on.len()
+    )
 }
 
 fn table_row(task: &str, method: &Method, runs: &[&RunRecord]) -> String {

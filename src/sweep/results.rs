@@ -48,6 +48,10 @@ pub struct RunRecord {
     /// The run's directory, relative to the sweep's directory.
     pub run_dir: String,
     pub git_revision: String,
+    /// The machine the run trained on (CPU model and cores, `A then B` if resumed on another);
+    /// absent in records written before the field.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub machine: Option<String>,
     /// blake3 of the run's `plan.json` (after the group's overrides).
     pub plan_hash: String,
     /// Wall-clock seconds of compiling the task and building its meshes (real2sim) for this run:

@@ -32,7 +32,8 @@ use zerobot_runtime::transfer::TrackingNoise;
 use crate::cli::PathFlags;
 use crate::commands::compile::compile_with_assets;
 use crate::commands::train::{
-    EvalSpec, EvalWorld, RunInfo, SuccessAt, evaluate_run, git_revision, read_run, run_env_config,
+    EvalSpec, EvalWorld, RunInfo, SuccessAt, evaluate_run, git_revision, machine, read_run,
+    run_env_config,
 };
 use crate::sweep::grid::{Cell, ContactEvery, StoppingRule};
 use crate::sweep::results::{RESULTS_FORMAT, Rate, RunRecord, TransferRate};
@@ -290,6 +291,7 @@ pub fn run_cell(
             envs: None,
             to_horizon: cell.training.to_horizon,
             stopping: stopping_of(cell),
+            machine: Some(machine()),
         };
         write_atomic(
             &run.join("plan.json"),
@@ -301,8 +303,12 @@ pub fn run_cell(
     let (mut info, plan) = read_run(&run)?;
     // A sweep directory that moved (a fresh checkout of committed results) resumes against
     // its own build.
-    if info.plan_dir != plan_dir {
+    let moved = info.plan_dir != plan_dir;
+    if moved {
         info.plan_dir = plan_dir.clone();
+    }
+    let resumed_elsewhere = info.note_machine();
+    if moved || resumed_elsewhere {
         write_json(&run.join("run.json"), &info)?;
     }
     let config = run_env_config(&plan, &info)?;
@@ -431,6 +437,7 @@ pub fn run_cell(
         seed: cell.seed,
         run_dir: cell.id(),
         git_revision: info.git_revision.clone(),
+        machine: info.machine.clone(),
         plan_hash: blake3::hash(&plan_text).to_hex().to_string(),
         mesh_time_s: mesh_times.get(&cell.variant).copied().unwrap_or(0.0),
         time_to_threshold_s,

@@ -17,6 +17,7 @@ pub const SWEEP_RECORD_KEYS: &[&str] = &[
     "git_revision",
     "group",
     "iterations",
+    "machine",
     "mesh_time_s",
     "plan_hash",
     "reached",
