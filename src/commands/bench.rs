@@ -214,6 +214,13 @@ pub fn bench_mujoco(args: &BenchMujocoArgs) -> ExitCode {
         Ok(r) => r,
         Err(e) => return fail(e.to_string()),
     };
+    if !recording.pushed {
+        return fail(
+            "the scripted policy found no push for this task (its goal is not a horizontal \
+             displacement, or every placement collided): nothing contact-rich to compare"
+                .to_owned(),
+        );
+    }
     // The best of `repeats` timed pushes, as MuJoCo's side counts its best rollout: on a shared
     // or throttled machine one run's rate varies by tens of percent. Every push is the same
     // motion from the same start, so each must end where the first did.
@@ -232,13 +239,6 @@ pub fn bench_mujoco(args: &BenchMujocoArgs) -> ExitCode {
         rates.push(again.physics_steps_per_s);
     }
     recording.physics_steps_per_s = rates.iter().copied().fold(0.0, f64::max);
-    if !recording.pushed {
-        return fail(
-            "the scripted policy found no push for this task (its goal is not a horizontal \
-             displacement, or every placement collided): nothing contact-rich to compare"
-                .to_owned(),
-        );
-    }
     let json = serde_json::to_string(&recording).unwrap_or_default() + "\n";
     if let Err(e) =
         zerobot_runtime::learn::train::write_atomic(&out.join("motion.json"), json.as_bytes())
