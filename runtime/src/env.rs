@@ -63,10 +63,19 @@ impl GripperAt {
     /// margin hold shapes further apart than it. The turned boxes pass 42 % of the pairs the
     /// world boxes pass (slide_bowl's candidates), and they also refuse parry's false alarms:
     /// its contact query reported ~100 of 330,000 candidates penetrating that its distance
-    /// query puts 5–7 mm apart. Then parry's contact query, whose distance is checked too: its
-    /// GJK may return the closest points of a pair further apart than the prediction asked for
-    /// (measured: 4–14 mm for a 2 mm margin, refusing valid contacts). An unsupported shape pair
-    /// counts as touching: refusing is the safe side.
+    /// query puts 5–7 mm apart. Then parry's boolean intersection test: a part that overlaps
+    /// the obstacle is refused at the first triangle or piece it overlaps, without the
+    /// penetration depth (EPA) that the contact query computes for every overlapping triangle in
+    /// range (that depth was 60 % of pull_from_shelf's training profile: the gripper in the
+    /// shelf's triangle mesh). Then, for a part that overlaps nothing, parry's contact query,
+    /// whose distance is checked too: its GJK may return the closest points of a pair further
+    /// apart than the prediction asked for (measured: 4–14 mm for a 2 mm margin, refusing valid
+    /// contacts). Neither query is exact on a box against a 64-vertex piece: an exact separating
+    /// axis test over slide_bowl's first 125,000 pairs found 89 pairs that the contact query
+    /// passed overlapping the piece, by up to 9.7 mm (the intersection test refuses them), and
+    /// 612 that the intersection test refuses more than 2 mm clear of it (docs/benchmarks.md,
+    /// "The sampler's collision test"). An unsupported shape pair counts as touching: refusing
+    /// is the safe side.
     fn near(&self, obstacle: &Obstacle) -> bool {
         self.shapes.iter().any(|gripper| {
             gripper.aabb.intersects(&obstacle.aabb)
@@ -79,14 +88,21 @@ impl GripperAt {
                     )
                     .map_or(true, |i| i.intersecting)
                 })
-                && query::contact(
+                && (query::intersection_test(
                     &gripper.pose,
                     gripper.shape.as_ref(),
                     &obstacle.pose,
                     obstacle.shape.as_ref(),
-                    TELEPORT_MARGIN,
                 )
-                .map_or(true, |c| c.is_some_and(|c| c.dist <= TELEPORT_MARGIN))
+                .map_or(true, |i| i.intersecting)
+                    || query::contact(
+                        &gripper.pose,
+                        gripper.shape.as_ref(),
+                        &obstacle.pose,
+                        obstacle.shape.as_ref(),
+                        TELEPORT_MARGIN,
+                    )
+                    .map_or(true, |c| c.is_some_and(|c| c.dist <= TELEPORT_MARGIN)))
         })
     }
 }
