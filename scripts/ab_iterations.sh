@@ -11,11 +11,12 @@
 # Runs go to runs/ab/TASK-A and runs/ab/TASK-B (replaced).
 set -euo pipefail
 [ $# -ge 4 ] || { sed -n 2,11p "$0" >&2; exit 2; }
-cd "$(dirname "$0")/.."
 iterations=$1
-bin_a=$2
-bin_b=$3
+# The binaries as given from the caller's directory, before the script moves to the repository.
+bin_a=$(realpath "$2")
+bin_b=$(realpath "$3")
 shift 3
+cd "$(dirname "$0")/.."
 for task in "$@"; do
   for side in A B; do
     bin=$bin_a
