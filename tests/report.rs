@@ -280,6 +280,33 @@ fn the_summary_tables_count_runs_and_censor_unreached_ones() {
 }
 
 #[test]
+fn each_group_opens_with_a_task_by_method_table_at_a_glance() {
+    let dir = tempfile::tempdir().unwrap();
+    let summary = report(dir.path());
+    let md = std::fs::read_to_string(&summary.markdown).unwrap();
+    let default = md.split("## Group `default`").nth(1).unwrap();
+    let (default, no_warmup) = default.split_once("## Group `no_warmup`").unwrap();
+    assert!(default.contains("| task | zerobot | zb_noprior |\n|---|---:|---:|\n"));
+    // slide_bowl / zerobot: transfer 82, 88, 60 % (76.7 %), self 86.3, 85.7, 55.0 % (75.7 %),
+    // 2 of 3 reached, median 120 s. push_up_ramp / zb_noprior: seed 1's self evaluation stands
+    // in for its transfer (†): 18, 47.0, 36 % (33.7 %); self 41.0, 47.0, 81.3 % (56.4 %); the
+    // median above the 400 s budget.
+    assert!(
+        default.contains("| slide_bowl | 76.7 % (75.7 %; 2/3, 120.0) | "),
+        "{default}"
+    );
+    assert!(
+        default.contains("| push_up_ramp | 75.3 % (86.3 %; 3/3, 150.0) | 33.7 % † (56.4 %; 1/3, > 400) |"),
+        "{default}"
+    );
+    assert!(no_warmup.contains("| task | zerobot [no_warmup] |\n"));
+    assert!(
+        no_warmup.contains("| push_up_ramp | 66.0 % (82.8 %; 1/1, 330.0) |"),
+        "{no_warmup}"
+    );
+}
+
+#[test]
 fn the_report_is_the_same_twice() {
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let (first, second) = (report(a.path()), report(b.path()));

@@ -1280,6 +1280,7 @@ fn markdown_report(sweep: &Sweep<'_>, skipped: usize, figures: &[FigureSummary])
         .collect();
     for (_, group) in groups {
         let _ = writeln!(md, "## Group `{group}`\n");
+        let _ = writeln!(md, "{}", glance_table(sweep, group));
         let _ = writeln!(
             md,
             "| task | method | runs (seeds) | reached | median time to threshold (s) | IQM time \
@@ -1384,6 +1385,70 @@ fn machines_note(sweep: &Sweep<'_>) -> String {
         "- **Machines: {}** — {list}. Wall-clock times (the time columns, the cumulative figure, \
          the learning curves) compare only between runs on the same machine; {cells}.",
         runs_on.len()
+    )
+}
+
+/// A group at a glance: one row per task, one column per method, each cell "transfer (self;
+/// reached/runs, median time to threshold)" — the paper's Fig. 4 as a table.
+fn glance_table(sweep: &Sweep<'_>, group: &str) -> String {
+    let methods: Vec<(usize, &Method)> = sweep
+        .methods
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| m.group == group)
+        .collect();
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "At a glance: transfer success on the real-object stand-in, mean over runs (in brackets: \
+         success in the training world, the runs that reached the threshold, their median time \
+         to it in seconds). The table below has the intervals.\n"
+    );
+    let header: Vec<&str> = methods.iter().map(|(_, m)| m.label.as_str()).collect();
+    let _ = writeln!(md, "| task | {} |", header.join(" | "));
+    let _ = writeln!(md, "|---|{}", "---:|".repeat(methods.len()));
+    for (t, task) in sweep.tasks.iter().enumerate() {
+        let cells: Vec<String> = methods
+            .iter()
+            .map(|&(m, _)| glance_cell(&sweep.cell(t, m)))
+            .collect();
+        if cells.iter().all(|c| c == "–") {
+            continue;
+        }
+        let _ = writeln!(md, "| {task} | {} |", cells.join(" | "));
+    }
+    md
+}
+
+fn glance_cell(runs: &[&RunRecord]) -> String {
+    if runs.is_empty() {
+        return "–".into();
+    }
+    let mean = |values: &[f64]| {
+        (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
+    };
+    let transfer = CellSuccess::of(runs, Evaluation::Transfer);
+    let own = CellSuccess::of(runs, Evaluation::InTrainingWorld);
+    let dagger = if transfer.fallbacks > 0 || transfer.missing > 0 {
+        " †"
+    } else {
+        ""
+    };
+    let budget = runs.iter().map(|r| r.time_limit_s).fold(0.0, f64::max);
+    let times: Vec<Option<f64>> = runs
+        .iter()
+        .map(|r| r.time_to_threshold_s.filter(|_| r.reached))
+        .collect();
+    let reached = times.iter().flatten().count();
+    let median = match censored_median(&times, budget) {
+        Some(CensoredMedian::AboveBudget) | None => format!("> {budget:.0}"),
+        other => format_median(other, budget),
+    };
+    format!(
+        "{}{dagger} ({}; {reached}/{}, {median})",
+        mean(&transfer.per_run).map_or("–".into(), format_percent),
+        mean(&own.per_run).map_or("–".into(), format_percent),
+        runs.len(),
     )
 }
 
