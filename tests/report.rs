@@ -296,7 +296,9 @@ fn each_group_opens_with_a_task_by_method_table_at_a_glance() {
         "{default}"
     );
     assert!(
-        default.contains("| push_up_ramp | 75.3 % (86.3 %; 3/3, 150.0) | 33.7 % † (56.4 %; 1/3, > 400) |"),
+        default.contains(
+            "| push_up_ramp | 75.3 % (86.3 %; 3/3, 150.0) | 33.7 % † (56.4 %; 1/3, > 400) |"
+        ),
         "{default}"
     );
     assert!(no_warmup.contains("| task | zerobot [no_warmup] |\n"));
