@@ -269,6 +269,20 @@ fn eval_flags_and_foreign_plans_are_refused_with_what_to_do() {
         );
     }
 
+    // An outcomes file in a folder that does not exist: refused before anything runs.
+    let nowhere = dir.path().join("no/such/folder/outcomes.csv");
+    let output = zerobot(
+        &["eval", run_arg, "--outcomes", nowhere.to_str().unwrap()],
+        &[],
+    );
+    let text = stderr(&output);
+    assert_eq!(output.status.code(), Some(1), "{text}");
+    assert!(
+        text.contains("cannot write the outcomes to") && text.contains("no folder"),
+        "{text}"
+    );
+    assert!(output.stdout.is_empty(), "no evaluation ran");
+
     // A plan of another version: who made it and how to remake it, before any field is parsed.
     let plan_path = run.join("plan.json");
     let plan = std::fs::read_to_string(&plan_path).unwrap();

@@ -139,3 +139,67 @@ fn a_video_format_that_cannot_be_written_is_refused_before_anything_runs() {
         stderr(&missing)
     );
 }
+
+#[test]
+fn eval_outcomes_say_where_every_episode_ended_and_agree_with_its_success() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = tiny_run("tasks/slide_bowl.yaml", dir.path());
+    let run_arg = run.to_str().unwrap();
+    let args = ["eval", run_arg, "--envs", "3", "--episodes", "2", "--json"];
+    let plain = zerobot(&args, &[]);
+    assert_eq!(plain.status.code(), Some(0), "{}", stderr(&plain));
+    let csv_path = dir.path().join("outcomes.csv");
+    let mut with = args.to_vec();
+    with.extend(["--outcomes", csv_path.to_str().unwrap()]);
+    let output = zerobot(&with, &[]);
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+    // Writing the outcomes changes nothing in the evaluation.
+    assert_eq!(output.stdout, plain.stdout);
+    let result: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+
+    let text = std::fs::read_to_string(&csv_path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    assert_eq!(rows.len(), 6, "one row per episode:\n{text}");
+    let number = |row: &[String], name: &str| row[column(name)].parse::<f64>().unwrap();
+    let mut successes = 0;
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(row.len(), header.len(), "{text}");
+        // Rounds of 3 envs, in order.
+        assert_eq!(
+            (number(row, "round"), number(row, "env")),
+            ((k / 3) as f64, (k % 3) as f64)
+        );
+        let (x, y, z) = (
+            number(row, "error_x_m"),
+            number(row, "error_y_m"),
+            number(row, "error_z_m"),
+        );
+        let distance = number(row, "distance_m");
+        assert!(
+            (distance - (x * x + y * y + z * z).sqrt()).abs() < 1e-5,
+            "{row:?}"
+        );
+        // slide_bowl's goal is 15 cm along −x: the error along it is −x.
+        assert!((number(row, "along_goal_m") + x).abs() < 1e-5, "{row:?}");
+        // Its only criterion: within 3 cm of the goal.
+        let success = number(row, "success") == 1.0;
+        successes += usize::from(success);
+        if success {
+            assert!(distance <= 0.03 + 1e-5, "{row:?}");
+        } else {
+            assert!(distance > 0.03 - 1e-5, "{row:?}");
+        }
+        assert!(row[column("joint_value")].is_empty(), "no articulation");
+    }
+    assert_eq!(successes as u64, result["successes"].as_u64().unwrap());
+    let said = stderr(&output);
+    assert!(
+        said.contains(&format!("6 episode outcomes → {}", csv_path.display())),
+        "{said}"
+    );
+}

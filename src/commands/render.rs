@@ -118,7 +118,15 @@ fn render_rollout(args: &RenderArgs) -> ExitCode {
         camera: args.camera.unwrap_or(CameraChoice::Task),
     };
     let mode = crate::progress::Mode::for_stderr(true);
-    match record_run(&args.task, &spec, spec.envs, &record, &args.output, mode) {
+    match record_run(
+        &args.task,
+        &spec,
+        spec.envs,
+        &record,
+        &args.output,
+        mode,
+        None,
+    ) {
         Ok((result, frames)) => {
             println!(
                 "rendered {} episodes of {} → {} ({frames} frames, {:.1} s); {} of {} succeeded",

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use zerobot_runtime::Vector;
-use zerobot_runtime::learn::eval::{EvalHooks, EvalResult};
+use zerobot_runtime::learn::eval::{EvalHooks, EvalResult, Outcome};
 use zerobot_runtime::render::Camera;
 use zerobot_runtime::video::Recorder;
 
@@ -72,6 +72,7 @@ pub fn record_run(
     record: &RecordSpec,
     path: &Path,
     mode: Mode,
+    outcomes: Option<&mut Vec<Outcome>>,
 ) -> Result<(EvalResult, usize), String> {
     check_video_path(path)?;
     let (info, plan) = read_run(run_dir)?;
@@ -113,6 +114,7 @@ pub fn record_run(
         observer: &mut recorder,
         observed_rounds: record.rounds.max(1),
         on_round: &mut on_round,
+        outcomes,
         sequential: None,
     };
     let result = evaluate_learned(&mut learner, &learned, spec, &mut hooks);

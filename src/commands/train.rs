@@ -16,7 +16,7 @@ use zerobot_runtime::EnvConfig;
 use zerobot_runtime::env::EnvContext;
 use zerobot_runtime::learn::cem::{evaluate_sequence_observed, load_cem_state};
 use zerobot_runtime::learn::episodes::{Learner, Unobserved, episode_horizon};
-use zerobot_runtime::learn::eval::{EvalHooks, EvalResult, evaluate_observed};
+use zerobot_runtime::learn::eval::{EvalHooks, EvalResult, Outcome, evaluate_observed};
 use zerobot_runtime::learn::net::ActorCritic;
 use zerobot_runtime::learn::train::{
     AnyTrainer, CONFIRM_EPISODES, EpisodeEnd, Stopping, TrainError, TrainOptions, TrainState,
@@ -196,6 +196,12 @@ pub struct EvalArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Also write where every episode ended against its goal to this CSV file (one row per
+    /// episode: success, the final position error and its part along the goal's direction,
+    /// negative short of the goal, the rotation error, the joint's value), and print how the
+    /// failures ended.
+    #[arg(long, value_name = "FILE.csv")]
+    pub outcomes: Option<PathBuf>,
     /// Also write a video of the first episodes into this directory (`eval.gif`, or
     /// `eval-transfer.gif` with --transfer): the first --video-envs envs of the first round,
     /// tiled, as `zerobot render --rollout` draws them.
@@ -725,14 +731,16 @@ pub(crate) fn evaluate_learned(
 /// Evaluates the run in `run_dir` as `spec` says: argmax contacts, mean actions, success judged
 /// by `spec.success_at`, on the world it trained in or on the real-object stand-in.
 pub fn evaluate_run(run_dir: &Path, spec: &EvalSpec) -> Result<EvalResult, String> {
-    evaluate_run_with(run_dir, spec, Mode::Quiet)
+    evaluate_run_with(run_dir, spec, Mode::Quiet, None)
 }
 
-/// [`evaluate_run`], its progress (rounds, success so far) shown as `mode` says.
+/// [`evaluate_run`], its progress (rounds, success so far) shown as `mode` says, every
+/// episode's [`Outcome`] appended to `outcomes` when given.
 pub fn evaluate_run_with(
     run_dir: &Path,
     spec: &EvalSpec,
     mode: Mode,
+    outcomes: Option<&mut Vec<Outcome>>,
 ) -> Result<EvalResult, String> {
     let (mut learner, learned) = eval_learner(run_dir, spec, spec.envs)?;
     let mut progress = CountProgress::new(mode, "eval", spec.episodes.max(1) as u64);
@@ -743,11 +751,74 @@ pub fn evaluate_run_with(
         observer: &mut Unobserved,
         observed_rounds: 0,
         on_round: &mut on_round,
+        outcomes,
         sequential: None,
     };
     let result = evaluate_learned(&mut learner, &learned, spec, &mut hooks);
     progress.finish();
     result
+}
+
+/// The header of `zerobot eval --outcomes`'s CSV file.
+pub const OUTCOMES_HEADER: &str = "round,env,seed,success,error_x_m,error_y_m,error_z_m,\
+                                   distance_m,along_goal_m,rotation_error_deg,joint_value,\
+                                   com_raised_m";
+
+/// `outcomes` as CSV ([`OUTCOMES_HEADER`]; an absent value is an empty field), written
+/// atomically to `path`.
+pub fn write_outcomes(path: &Path, outcomes: &[Outcome]) -> Result<(), String> {
+    let optional = |v: Option<f32>| v.map(|v| format!("{v:.6}")).unwrap_or_default();
+    let mut csv = String::from(OUTCOMES_HEADER);
+    csv.push('\n');
+    for o in outcomes {
+        let [x, y, z] = o.position_error;
+        let distance = (x * x + y * y + z * z).sqrt();
+        csv.push_str(&format!(
+            "{},{},{},{},{x:.6},{y:.6},{z:.6},{distance:.6},{},{:.3},{},{:.6}\n",
+            o.round,
+            o.env,
+            o.seed,
+            u8::from(o.success),
+            optional(o.along_goal_m),
+            o.rotation_error_deg,
+            optional(o.joint_value),
+            o.com_raised_m,
+        ));
+    }
+    write_atomic(path, csv.as_bytes()).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// How the failed episodes of `outcomes` ended: their median distance to the goal and, along
+/// the goal's direction, how many stopped short of it and how many went past it.
+pub fn outcomes_line(outcomes: &[Outcome], path: &Path) -> String {
+    let failed: Vec<&Outcome> = outcomes.iter().filter(|o| !o.success).collect();
+    let mut line = format!(
+        "{} episode outcomes → {} ({} failed",
+        outcomes.len(),
+        path.display(),
+        failed.len()
+    );
+    if !failed.is_empty() {
+        let mut distances: Vec<f32> = failed
+            .iter()
+            .map(|o| o.position_error.iter().map(|e| e * e).sum::<f32>().sqrt())
+            .collect();
+        distances.sort_by(f32::total_cmp);
+        let median = distances[distances.len() / 2];
+        line.push_str(&format!(": median {:.1} cm from the goal", median * 100.0));
+        let along: Vec<f32> = failed.iter().filter_map(|o| o.along_goal_m).collect();
+        if !along.is_empty() {
+            let short = along.iter().filter(|&&a| a < 0.0).count();
+            let share = |k: usize| 100.0 * k as f64 / failed.len() as f64;
+            line.push_str(&format!(
+                "; along the goal's direction {:.0} % short of it, {:.0} % past it",
+                share(short),
+                share(along.len() - short)
+            ));
+        }
+    }
+    line.push(')');
+    line
 }
 
 /// An evaluation so far, for a progress line.
@@ -784,9 +855,24 @@ pub fn eval(args: &EvalArgs) -> ExitCode {
         success_at: args.success_at,
         seed: args.seed,
     };
+    if let Some(path) = &args.outcomes {
+        let folder = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        if !folder.is_dir() {
+            return fail(format!(
+                "cannot write the outcomes to {}: no folder {}",
+                path.display(),
+                folder.display()
+            ));
+        }
+    }
     let mode = Mode::for_stderr(args.quiet);
+    let mut outcomes = Vec::new();
+    let wanted = args.outcomes.is_some().then_some(&mut outcomes);
     let evaluated = match &args.video {
-        None => evaluate_run_with(&args.run_dir, &spec, mode),
+        None => evaluate_run_with(&args.run_dir, &spec, mode, wanted),
         Some(dir) => {
             let name = if args.transfer {
                 "eval-transfer.gif"
@@ -807,6 +893,7 @@ pub fn eval(args: &EvalArgs) -> ExitCode {
                 &record,
                 &path,
                 mode,
+                wanted,
             )
             .map(|(result, frames)| {
                 eprintln!(
@@ -823,6 +910,12 @@ pub fn eval(args: &EvalArgs) -> ExitCode {
                 println!("{}", serde_json::to_string(&result).unwrap_or_default());
             } else {
                 println!("{}", eval_line(&result));
+            }
+            if let Some(path) = &args.outcomes {
+                if let Err(message) = write_outcomes(path, &outcomes) {
+                    return fail(message);
+                }
+                eprintln!("{}", outcomes_line(&outcomes, path));
             }
             ExitCode::SUCCESS
         }

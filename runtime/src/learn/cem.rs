@@ -30,7 +30,9 @@ use zerobot_plan::CemConfig;
 use crate::env::Action;
 use crate::error::{BuildError, EnvError};
 use crate::learn::episodes::{EpisodeObserver, Learner, Unobserved};
-use crate::learn::eval::{EVAL_SEED_BASE, EvalHooks, EvalResult, eval_seeds, result_of};
+use crate::learn::eval::{
+    EVAL_SEED_BASE, EvalHooks, EvalResult, eval_seeds, result_of, round_outcomes,
+};
 use crate::learn::run_loop::{Iterate, StopRecord, fresh_learner, run_loop};
 use crate::learn::train::{
     EVAL_WINDOW, IterationMetrics, ProgressDetail, SUCCESS_WINDOW, TrainError, TrainOptions,
@@ -514,6 +516,10 @@ pub fn evaluate_sequence_observed(
         successes += outcomes.iter().filter(|o| o.success).count();
         total += outcomes.len();
         returns += outcomes.iter().map(|o| o.episode_return).sum::<f64>();
+        if let Some(ends) = hooks.outcomes.as_deref_mut() {
+            let success: Vec<bool> = outcomes.iter().map(|o| o.success).collect();
+            ends.extend(round_outcomes(learner, round, &seeds, &success)?);
+        }
         if hooks.round_done(round + 1, successes, total, returns) {
             break;
         }

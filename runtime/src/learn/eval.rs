@@ -10,6 +10,7 @@ use crate::learn::episodes::{
 use crate::learn::net::ActorCritic;
 use crate::learn::normalize::RunningMeanStd;
 use crate::math::SplitMix64;
+use crate::math::{pose_from_plan, rotation_angle};
 
 /// Evaluation seeds start here (training's come from a hash of the run seed).
 pub const EVAL_SEED_BASE: u64 = 1 << 48;
@@ -91,13 +92,73 @@ pub fn evaluate(
     )
 }
 
+/// Where one evaluation episode ended, against its goal (`zerobot eval --outcomes`): the
+/// quantities the success criteria judge, for the episodes that pass and those that do not.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Outcome {
+    /// Evaluation round (0-based) and env: the episode's seed is [`eval_seeds`]'s.
+    pub round: usize,
+    pub env: usize,
+    pub seed: u64,
+    pub success: bool,
+    /// The object's final position minus its goal's, world frame (m).
+    pub position_error: [f32; 3],
+    /// `position_error` along the task's goal translation: negative short of the goal, positive
+    /// past it. `None` for a goal without a translation.
+    pub along_goal_m: Option<f32>,
+    /// The angle between the object's final rotation and its goal's (degrees).
+    pub rotation_error_deg: f32,
+    /// The tracked joint's final value; `None` without an articulation.
+    pub joint_value: Option<f32>,
+    /// The object's centre of mass above where it was at the episode's start (m).
+    pub com_raised_m: f32,
+}
+
+/// The outcomes of the round of episodes `seeds` just run on `learner`'s envs, `success[i]`
+/// whether env `i`'s passed. Each env still holds its episode's last state: a learner's envs do
+/// not reset on finishing ([`Learner::with_context`]).
+pub fn round_outcomes(
+    learner: &Learner,
+    round: usize,
+    seeds: &[u64],
+    success: &[bool],
+) -> Result<Vec<Outcome>, EnvError> {
+    let vec_env = &learner.vec_env;
+    let context = vec_env.context();
+    let relative = pose_from_plan(&context.scene.config.train.goal).translation;
+    let direction = (relative.length() > 1e-9).then(|| relative.normalize());
+    (0..learner.num_envs())
+        .map(|i| {
+            let env = vec_env.env(i)?;
+            let progress = env.progress(context, vec_env.object_pose(i)?);
+            let error =
+                progress.world_from_object.translation - progress.world_from_goal.translation;
+            let rotation =
+                progress.world_from_goal.rotation.inverse() * progress.world_from_object.rotation;
+            Ok(Outcome {
+                round,
+                env: i,
+                seed: seeds.get(i).copied().unwrap_or_default(),
+                success: success.get(i).copied().unwrap_or_default(),
+                position_error: error.to_array(),
+                along_goal_m: direction.map(|d| error.dot(d)),
+                rotation_error_deg: rotation_angle(rotation).to_degrees(),
+                joint_value: progress.joint,
+                com_raised_m: progress.com_raised,
+            })
+        })
+        .collect()
+}
+
 /// What watches an evaluation: an observer of its first rounds (the video), a callback after
-/// every round with the rounds done and the result so far (progress), and the threshold below
-/// which it may stop early.
+/// every round with the rounds done and the result so far (progress), the threshold below
+/// which it may stop early, and where each episode's [`Outcome`] goes.
 pub struct EvalHooks<'a> {
     pub observer: &'a mut dyn EpisodeObserver,
     pub observed_rounds: usize,
     pub on_round: &'a mut dyn FnMut(usize, &EvalResult),
+    /// `Some`: every episode's outcome is appended, round by round.
+    pub outcomes: Option<&'a mut Vec<Outcome>>,
     /// `Some(threshold)`: a sequential evaluation, which stops after the round that
     /// [`decided`] it against `threshold` (the stopping rule's confirmation: a failing policy
     /// costs a quarter of the episodes, a 90 % one under half). `None`: every
@@ -128,6 +189,7 @@ impl EvalHooks<'static> {
             observer: Box::leak(Box::new(Unobserved)),
             observed_rounds: 0,
             on_round: Box::leak(Box::new(|_: usize, _: &EvalResult| {})),
+            outcomes: None,
             sequential,
         }
     }
@@ -166,6 +228,10 @@ pub fn evaluate_observed(
         returns += rollout.mean_return() * rollout.trajectories.len() as f64;
         chosen += rollout.contacts_chosen;
         refused += rollout.contacts_refused;
+        if let Some(outcomes) = hooks.outcomes.as_deref_mut() {
+            let success: Vec<bool> = rollout.trajectories.iter().map(|t| t.success).collect();
+            outcomes.extend(round_outcomes(learner, round, &seeds, &success)?);
+        }
         if hooks.round_done(round + 1, successes, total, returns) {
             break;
         }
