@@ -183,6 +183,12 @@ fn train_writes_a_run_resumes_it_and_eval_reads_it() {
     assert_eq!(info["seed"], 3);
     assert_eq!(info["variant"], "zerobot");
     assert!(info["git_revision"].as_str().is_some_and(|r| !r.is_empty()));
+    // Built in a git checkout, the binary names the commit it was built from, whatever
+    // directory it runs in (build.rs).
+    if let Some(built) = option_env!("ZEROBOT_BUILD_REVISION").filter(|r| !r.is_empty()) {
+        assert_eq!(info["git_revision"], built);
+        assert_eq!(built.len(), 40, "{built}");
+    }
     assert_eq!(metrics_rows(&run).len(), 1);
 
     // A second train into the same directory is refused; --resume goes on from iteration 1.

@@ -316,7 +316,12 @@ fn greedy_window() -> Stopping {
     Stopping::GreedyWindow
 }
 
+/// The git revision of the code that runs: the one the binary was built from (`build.rs`), or,
+/// for a build outside a git checkout, `git rev-parse HEAD` where it runs.
 pub(crate) fn git_revision() -> String {
+    if let Some(built) = option_env!("ZEROBOT_BUILD_REVISION").filter(|r| !r.is_empty()) {
+        return built.to_string();
+    }
     std::process::Command::new("git")
         .args(["rev-parse", "HEAD"])
         .output()
