@@ -777,7 +777,7 @@ pub fn write_outcomes(path: &Path, outcomes: &[Outcome]) -> Result<(), String> {
     csv.push('\n');
     for o in outcomes {
         let [x, y, z] = o.position_error;
-        let distance = (x * x + y * y + z * z).sqrt();
+        let distance = o.distance_m();
         csv.push_str(&format!(
             "{},{},{},{},{x:.6},{y:.6},{z:.6},{distance:.6},{},{:.3},{},{:.6}\n",
             o.round,
@@ -804,10 +804,7 @@ pub fn outcomes_line(outcomes: &[Outcome], path: &Path) -> String {
         failed.len()
     );
     if !failed.is_empty() {
-        let mut distances: Vec<f32> = failed
-            .iter()
-            .map(|o| o.position_error.iter().map(|e| e * e).sum::<f32>().sqrt())
-            .collect();
+        let mut distances: Vec<f32> = failed.iter().map(|o| o.distance_m()).collect();
         distances.sort_by(f32::total_cmp);
         let median = distances[distances.len() / 2];
         line.push_str(&format!(": median {:.1} cm from the goal", median * 100.0));

@@ -1429,16 +1429,8 @@ fn glance_cell(runs: &[&RunRecord]) -> String {
     };
     let transfer = CellSuccess::of(runs, Evaluation::Transfer);
     let own = CellSuccess::of(runs, Evaluation::InTrainingWorld);
-    let dagger = if transfer.fallbacks > 0 || transfer.missing > 0 {
-        " †"
-    } else {
-        ""
-    };
-    let budget = runs.iter().map(|r| r.time_limit_s).fold(0.0, f64::max);
-    let times: Vec<Option<f64>> = runs
-        .iter()
-        .map(|r| r.time_to_threshold_s.filter(|_| r.reached))
-        .collect();
+    let dagger = fallback_mark(&transfer);
+    let (times, budget) = threshold_times(runs);
     let reached = times.iter().flatten().count();
     let median = match censored_median(&times, budget) {
         Some(CensoredMedian::AboveBudget) | None => format!("> {budget:.0}"),
@@ -1452,14 +1444,30 @@ fn glance_cell(runs: &[&RunRecord]) -> String {
     )
 }
 
-fn table_row(task: &str, method: &Method, runs: &[&RunRecord]) -> String {
-    let seeds: Vec<String> = runs.iter().map(|r| r.seed.to_string()).collect();
-    let reached = runs.iter().filter(|r| r.reached).count();
+/// A cell's times to threshold (`None` for a run that did not reach it) and its budget, the
+/// longest time limit of its runs.
+fn threshold_times(runs: &[&RunRecord]) -> (Vec<Option<f64>>, f64) {
     let budget = runs.iter().map(|r| r.time_limit_s).fold(0.0, f64::max);
-    let times: Vec<Option<f64>> = runs
+    let times = runs
         .iter()
         .map(|r| r.time_to_threshold_s.filter(|_| r.reached))
         .collect();
+    (times, budget)
+}
+
+/// " †" when a run of the cell has no transfer evaluation of its own.
+fn fallback_mark(transfer: &CellSuccess) -> &'static str {
+    if transfer.fallbacks > 0 || transfer.missing > 0 {
+        " †"
+    } else {
+        ""
+    }
+}
+
+fn table_row(task: &str, method: &Method, runs: &[&RunRecord]) -> String {
+    let seeds: Vec<String> = runs.iter().map(|r| r.seed.to_string()).collect();
+    let reached = runs.iter().filter(|r| r.reached).count();
+    let (times, budget) = threshold_times(runs);
     let censored: Vec<f64> = runs
         .iter()
         .zip(&times)
@@ -1469,11 +1477,7 @@ fn table_row(task: &str, method: &Method, runs: &[&RunRecord]) -> String {
     let iqm = interquartile_mean(&censored).map_or("–".into(), format_seconds);
     let transfer = CellSuccess::of(runs, Evaluation::Transfer);
     let own = CellSuccess::of(runs, Evaluation::InTrainingWorld);
-    let dagger = if transfer.fallbacks > 0 || transfer.missing > 0 {
-        " †"
-    } else {
-        ""
-    };
+    let dagger = fallback_mark(&transfer);
     format!(
         "| {task} | {} | {} ({}) | {reached}/{} | {median} | {iqm} | {}{dagger} | {}{dagger} | {} | \
          {} |",

@@ -9,8 +9,7 @@ use crate::learn::episodes::{
 };
 use crate::learn::net::ActorCritic;
 use crate::learn::normalize::RunningMeanStd;
-use crate::math::SplitMix64;
-use crate::math::{pose_from_plan, rotation_angle};
+use crate::math::{SplitMix64, pose_from_plan, rotation_angle};
 
 /// Evaluation seeds start here (training's come from a hash of the run seed).
 pub const EVAL_SEED_BASE: u64 = 1 << 48;
@@ -112,6 +111,17 @@ pub struct Outcome {
     pub joint_value: Option<f32>,
     /// The object's centre of mass above where it was at the episode's start (m).
     pub com_raised_m: f32,
+}
+
+impl Outcome {
+    /// The object's final distance from its goal (m).
+    pub fn distance_m(&self) -> f32 {
+        self.position_error
+            .iter()
+            .map(|e| e * e)
+            .sum::<f32>()
+            .sqrt()
+    }
 }
 
 /// The outcomes of the round of episodes `seeds` just run on `learner`'s envs, `success[i]`
