@@ -41,5 +41,11 @@ training:
   episode_steps: 20
   time_limit_s: 400
   success_threshold: 0.8
+  contact_sampler:
+    # The value warm-up of 2 episodes per env, not the default 20: with 20, seeds 1 and 2 did not
+    # confirm 80 % within 400 s (52 % and 51 % final) where 2 confirmed seed 1 after 205
+    # iterations and reached 72 % on seed 2 (docs/benchmarks.md, "A 20-episode value warm-up by
+    # default").
+    warmup_episodes: 2
 
 baselines: [zb_noprior, acdc_nn, oracle_mesh]

@@ -44,13 +44,5 @@ training:
   episode_steps: 20
   time_limit_s: 400
   success_threshold: 0.8
-  contact_sampler:
-    # A longer value warm-up than the default 2 episodes per env: with 2, the training success
-    # falls from ~8 % under the mostly uniform contacts of the warm-up to ~0-4 % for the next
-    # ~100 iterations (pulling grasps are rare among the ~13 % of candidates the shelf leaves
-    # valid). With 20, five seeds confirm 80 % in 40-160 iterations (median 120); with 2, three
-    # confirm in 90-220 and two not in 400 s (docs/benchmarks.md, "A longer value warm-up for
-    # pull_from_shelf").
-    warmup_episodes: 20
 
 baselines: [zb_noprior, acdc_nn, oracle_mesh]

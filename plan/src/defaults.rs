@@ -63,7 +63,13 @@ pub const HIDDEN: [u32; 2] = [64, 64];
 pub const CANDIDATES: u32 = 512;
 pub const UNIFORM_K: f64 = 0.1;
 pub const TEMPERATURE: f64 = 0.1;
-pub const WARMUP_EPISODES: u32 = 2;
+/// 20, not 2: the first 20 episodes per env sample contacts mostly uniformly (K = `WARMUP_K`), so
+/// the value network sees the whole range of contacts before its softmax (T = 0.1) narrows them.
+/// Measured (docs/benchmarks.md, "A 20-episode value warm-up by default"): confirmed 80 % after a
+/// median of 5 iterations against 15 on slide_bowl, 75 against 110 on novel_poses, 120 against
+/// 220 on pull_from_shelf (5 seeds each); open_microwave as fast or faster; multistage_book and
+/// push_up_ramp unchanged; grasp_handle worse on two of three seeds, so its task file keeps 2.
+pub const WARMUP_EPISODES: u32 = 20;
 pub const WARMUP_K: f64 = 0.9;
 pub const CONTACT_MARGIN: f64 = 0.005;
 

@@ -176,7 +176,7 @@ pub struct ContactSamplerSpec {
     #[serde(default)]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub temperature: Option<Sp<f64>>,
-    /// Value warm-up: episodes per env sampled with `warmup_k`, at most 10000. Default 2.
+    /// Value warm-up: episodes per env sampled with `warmup_k`, at most 10000. Default 20.
     #[serde(default)]
     #[schemars(range(max = 10000))]
     pub warmup_episodes: Option<Sp<u32>>,
