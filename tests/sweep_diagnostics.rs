@@ -140,6 +140,20 @@ case!(
     edit("contact_every: episode", "contact_every: 0")
 );
 case!(
+    unknown_contact_sampler_key,
+    edit(
+        "      contact_every: episode\n",
+        "      contact_every: episode\n      contact_sampler: {warmup_episode: 50}\n"
+    )
+);
+case!(
+    contact_sampler_value_out_of_range,
+    edit(
+        "      contact_every: episode\n",
+        "      contact_every: episode\n      contact_sampler: {warmup_episodes: 50, uniform_k: 1.5}\n"
+    )
+);
+case!(
     bad_stopping_rule,
     edit("rule: checkpoint_eval", "rule: checkpoint")
 );

@@ -17,6 +17,7 @@ use crate::diagnostic::{Diagnostic, sort_diagnostics};
 use crate::load::{MAX_TASK_FILE_BYTES, decode_task_text, parse_tree, widen_flow};
 use crate::node::{Node, NodeKind};
 use crate::span::{Sp, Span};
+use crate::training::ContactSamplerSpec;
 use crate::validate::validate;
 
 /// The sweep format version this build reads.
@@ -253,6 +254,10 @@ pub struct TrainingOverridesSpec {
     /// `training.grasp_base_waits`).
     #[serde(default)]
     pub grasp_base_waits: Option<Sp<bool>>,
+    /// The contact sampler's keys (the task's `training.contact_sampler`, same names, ranges and
+    /// meaning): each key written replaces the task's value, the others keep it.
+    #[serde(default)]
+    pub contact_sampler: Option<ContactSamplerSpec>,
 }
 
 /// When a training episode ends.

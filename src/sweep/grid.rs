@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use zerobot_compiler::files::normalise;
+use zerobot_compiler::plan::SamplerConfig;
 use zerobot_compiler::{CompileError, CompileOptions, compile_file};
 use zerobot_spec::diagnostic::{did_you_mean, sort_diagnostics};
 use zerobot_spec::sweep::{
@@ -18,6 +19,7 @@ use zerobot_spec::sweep::{
     StoppingRule as RuleSpec, StoppingSpec, SweepFile, TrainingOverridesSpec, decode_sweep_text,
     is_sweep_source, load_sweep,
 };
+use zerobot_spec::training::ContactSamplerSpec;
 use zerobot_spec::{Diagnostic, Sp, Span};
 
 use crate::report::render_text;
@@ -73,6 +75,78 @@ pub struct TrainingOverrides {
     /// Training episodes always run to the horizon (`episode_end: horizon`, the default), or
     /// end at the first step in the goal (`episode_end: success`).
     pub to_horizon: bool,
+    /// The contact sampler's keys the group replaces.
+    #[serde(skip_serializing_if = "SamplerOverrides::is_empty")]
+    pub contact_sampler: SamplerOverrides,
+}
+
+/// A group's overrides of the contact sampler (the task's `training.contact_sampler`, lowered
+/// into the plan's `SamplerConfig`); `None` keeps the task's value.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct SamplerOverrides {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub candidates: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub uniform_k: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub temperature: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub warmup_episodes: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub warmup_k: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact_margin: Option<f64>,
+}
+
+impl SamplerOverrides {
+    fn of(spec: Option<&ContactSamplerSpec>) -> Self {
+        let Some(s) = spec else {
+            return Self::default();
+        };
+        Self {
+            candidates: s.candidates.as_ref().map(|v| v.value),
+            uniform_k: s.uniform_k.as_ref().map(|v| v.value),
+            temperature: s.temperature.as_ref().map(|v| v.value),
+            warmup_episodes: s.warmup_episodes.as_ref().map(|v| v.value),
+            warmup_k: s.warmup_k.as_ref().map(|v| v.value),
+            contact_margin: s.contact_margin.as_ref().map(|v| v.value),
+        }
+    }
+
+    /// Whether the group replaces none of the sampler's keys.
+    pub fn is_empty(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Writes the replaced keys into a plan's sampler.
+    pub fn apply(&self, sampler: &mut SamplerConfig) {
+        let SamplerOverrides {
+            candidates,
+            uniform_k,
+            temperature,
+            warmup_episodes,
+            warmup_k,
+            contact_margin,
+        } = *self;
+        if let Some(v) = candidates {
+            sampler.candidates = v;
+        }
+        if let Some(v) = uniform_k {
+            sampler.uniform_k = v;
+        }
+        if let Some(v) = temperature {
+            sampler.temperature = v;
+        }
+        if let Some(v) = warmup_episodes {
+            sampler.warmup_episodes = v;
+        }
+        if let Some(v) = warmup_k {
+            sampler.warmup_k = v;
+        }
+        if let Some(v) = contact_margin {
+            sampler.contact_margin = v;
+        }
+    }
 }
 
 impl Default for TrainingOverrides {
@@ -87,6 +161,7 @@ impl Default for TrainingOverrides {
             workspace: None,
             grasp_base_waits: None,
             to_horizon: EpisodeEnd::default().to_horizon(),
+            contact_sampler: SamplerOverrides::default(),
         }
     }
 }
@@ -235,6 +310,7 @@ impl TrainingOverrides {
                 .map_or(Self::default().to_horizon, |e| {
                     e.value == zerobot_spec::sweep::EpisodeEndSpec::Horizon
                 }),
+            contact_sampler: SamplerOverrides::of(spec.contact_sampler.as_ref()),
         }
     }
 }
@@ -876,6 +952,7 @@ groups:
                 workspace: None,
                 grasp_base_waits: None,
                 to_horizon: true,
+                contact_sampler: SamplerOverrides::default(),
             }
         );
         for cell in [default, paper] {
@@ -918,6 +995,21 @@ groups:
         let cells = two_tasks().expand(&waits).expect("expands");
         assert_eq!(cells[12].training.grasp_base_waits, Some(true));
         assert_eq!(cells[0].training.grasp_base_waits, None);
+        // So do the contact sampler's keys it names, and only those.
+        let sampler = GRID.replace(
+            "      envs: 256\n",
+            "      envs: 256\n      contact_sampler: {warmup_episodes: 50, uniform_k: 0.2}\n",
+        );
+        let cells = two_tasks().expand(&sampler).expect("expands");
+        assert_eq!(
+            cells[12].training.contact_sampler,
+            SamplerOverrides {
+                warmup_episodes: Some(50),
+                uniform_k: Some(0.2),
+                ..SamplerOverrides::default()
+            }
+        );
+        assert!(cells[0].training.contact_sampler.is_empty());
     }
 
     #[test]

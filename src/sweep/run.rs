@@ -151,6 +151,7 @@ pub fn cell_plan(plan: &Plan, cell: &Cell) -> Result<Plan, String> {
     if let Some(waits) = o.grasp_base_waits {
         train.action_space.grasp_base_waits = waits;
     }
+    o.contact_sampler.apply(&mut train.action_space.sampler);
     if let Some(envs) = o.envs {
         train.envs = envs;
     }
@@ -384,6 +385,7 @@ pub fn run_cell(
         let spec = EvalSpec {
             envs: evaluation.envs as usize,
             episodes: evaluation.episodes as usize,
+            sampling: zerobot_runtime::learn::episodes::Sampling::GREEDY,
             world,
             success_at: SuccessAt::End,
             seed: 0,
@@ -646,4 +648,70 @@ pub fn run_local(
         }
     );
     Ok(failed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::grid::{Evaluation, SamplerOverrides, TrainingOverrides};
+    use zerobot_compiler::{CompileOptions, compile_file};
+
+    /// The repository's pull_from_shelf task, compiled without its assets.
+    fn pull_from_shelf() -> (Plan, PathBuf) {
+        let tasks = Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks");
+        let file = tasks.join("pull_from_shelf.yaml");
+        let options = CompileOptions {
+            root: Some(tasks),
+            allow_outside_root: false,
+            plan_dir: None,
+        };
+        let compiled = compile_file(&file, &options).expect("the task compiles");
+        (compiled.plan, file)
+    }
+
+    fn cell(file: PathBuf, training: TrainingOverrides) -> Cell {
+        Cell {
+            group: "warmup".to_owned(),
+            task_file: file,
+            task_name: "pull_from_shelf".to_owned(),
+            variant: "zerobot".to_owned(),
+            seed: 0,
+            time_limit_s: None,
+            training,
+            evaluation: Evaluation::default(),
+        }
+    }
+
+    #[test]
+    fn a_group_replaces_only_the_sampler_keys_it_names() {
+        let (plan, file) = pull_from_shelf();
+        let sampler = |plan: &Plan| {
+            let variant = plan.variants.iter().find(|v| v.name == "zerobot");
+            variant
+                .expect("zerobot variant")
+                .train
+                .action_space
+                .sampler
+                .clone()
+        };
+        let before = sampler(&plan);
+        let training = TrainingOverrides {
+            contact_sampler: SamplerOverrides {
+                warmup_episodes: Some(before.warmup_episodes + 30),
+                temperature: Some(before.temperature * 2.0),
+                ..SamplerOverrides::default()
+            },
+            ..TrainingOverrides::default()
+        };
+        let after = sampler(&cell_plan(&plan, &cell(file.clone(), training)).expect("plan"));
+        assert_eq!(after.warmup_episodes, before.warmup_episodes + 30);
+        assert_eq!(after.temperature, before.temperature * 2.0);
+        let kept = |s: &zerobot_compiler::plan::SamplerConfig| {
+            (s.candidates, s.uniform_k, s.warmup_k, s.contact_margin)
+        };
+        assert_eq!(kept(&after), kept(&before));
+        // No override: the cell trains the task's own plan.
+        let untouched = cell_plan(&plan, &cell(file, TrainingOverrides::default())).expect("plan");
+        assert_eq!(untouched, plan);
+    }
 }
