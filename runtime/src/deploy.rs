@@ -17,7 +17,7 @@ use crate::contact::ContactKind;
 use crate::env::{EnvContext, Observed};
 use crate::error::{BuildError, EnvError};
 use crate::learn::episodes::{
-    Acting, DecisionKeys, Learner, Rollout, Streams, choose_contacts, policy_outputs,
+    Acting, DecisionKeys, Learner, Rollout, Sampling, Streams, choose_contacts, policy_outputs,
 };
 use crate::learn::net::ActorCritic;
 use crate::learn::normalize::RunningMeanStd;
@@ -206,7 +206,7 @@ impl Controller {
         Acting {
             model: &self.model,
             observations: &self.observations,
-            deterministic: true,
+            sampling: Sampling::GREEDY,
             uniform_k: 0.0,
             temperature: 1.0,
             streams: Streams::PerEpisode,

@@ -12,8 +12,8 @@ use zerobot_runtime::contact::{
 };
 use zerobot_runtime::env::{Env, EnvContext};
 use zerobot_runtime::learn::cem::{CemTrainer, evaluate_sequence};
-use zerobot_runtime::learn::episodes::Learner;
-use zerobot_runtime::learn::eval::evaluate;
+use zerobot_runtime::learn::episodes::{Learner, Sampling};
+use zerobot_runtime::learn::eval::{EvalHooks, evaluate, evaluate_observed};
 use zerobot_runtime::learn::net::{ActorCritic, host, matrix};
 use zerobot_runtime::learn::ppo::{Batch, Hyper, gae, gaussian_log_prob, update};
 use zerobot_runtime::learn::train::{TrainOptions, Trainer, training_device};
@@ -367,6 +367,64 @@ fn evaluation_is_deterministic_and_uses_argmax_contacts() {
     assert_eq!(a.episodes, 8);
     assert!(a.ci95_low <= a.success_rate && a.success_rate <= a.ci95_high);
     assert_ne!(run(0).mean_return, run(1).mean_return);
+}
+
+#[test]
+fn a_sampled_evaluation_is_seeded_and_acts_otherwise_than_the_greedy_one() {
+    let config = small_config(&["push"]);
+    let device = training_device();
+    let run = |sampling: Sampling| {
+        let mut learner = Learner::new(&config, 4, Some(1)).expect("learner");
+        let model = ActorCritic::new(
+            learner.observation_size,
+            learner.action_size,
+            &[16, 16],
+            -1.0,
+            3,
+            &device,
+        )
+        .valid();
+        let stats =
+            zerobot_runtime::learn::normalize::RunningMeanStd::new(learner.observation_size);
+        let mut hooks = EvalHooks::quiet(None);
+        evaluate_observed(&mut learner, &model, &stats, 2, 0, sampling, &mut hooks)
+            .expect("evaluation")
+    };
+    let greedy = run(Sampling::GREEDY);
+    assert_eq!(greedy, evaluate_greedy_again(&config));
+    let contacts = Sampling {
+        contacts: true,
+        actions: false,
+    };
+    let actions = Sampling {
+        contacts: false,
+        actions: true,
+    };
+    for sampling in [contacts, actions, Sampling::TRAINING] {
+        let sampled = run(sampling);
+        assert_eq!(sampled, run(sampling), "{sampling:?} is not seeded");
+        assert_eq!(sampled.episodes, greedy.episodes);
+        assert_ne!(
+            sampled.mean_return, greedy.mean_return,
+            "{sampling:?} acted as the greedy policy does"
+        );
+    }
+}
+
+/// The greedy evaluation through [`evaluate`] (the paper's protocol), for comparison.
+fn evaluate_greedy_again(config: &EnvConfig) -> zerobot_runtime::learn::eval::EvalResult {
+    let mut learner = Learner::new(config, 4, Some(1)).expect("learner");
+    let model = ActorCritic::new(
+        learner.observation_size,
+        learner.action_size,
+        &[16, 16],
+        -1.0,
+        3,
+        &training_device(),
+    )
+    .valid();
+    let stats = zerobot_runtime::learn::normalize::RunningMeanStd::new(learner.observation_size);
+    evaluate(&mut learner, &model, &stats, 2, 0).expect("evaluation")
 }
 
 #[test]

@@ -7,7 +7,7 @@ use std::path::Path;
 use burn::module::Module;
 use zerobot_plan::{self as plan, StageConfig};
 use zerobot_runtime::env::EnvContext;
-use zerobot_runtime::learn::episodes::{Acting, Learner, Streams, run_episodes};
+use zerobot_runtime::learn::episodes::{Acting, Learner, Sampling, Streams, run_episodes};
 use zerobot_runtime::learn::eval::{EvalResult, eval_seeds, evaluate};
 use zerobot_runtime::learn::net::ActorCritic;
 use zerobot_runtime::learn::normalize::RunningMeanStd;
@@ -241,7 +241,7 @@ fn an_episode_run_to_its_end_counts_only_final_successes() {
     let acting = Acting {
         model: &net.0,
         observations: &net.1,
-        deterministic: true,
+        sampling: Sampling::GREEDY,
         uniform_k: 0.0,
         temperature: 1.0,
         streams: Streams::PerEpisode,

@@ -103,6 +103,7 @@ fn render_rollout(args: &RenderArgs) -> ExitCode {
     let spec = EvalSpec {
         envs: usize::from(args.envs),
         episodes: usize::from(args.episodes),
+        sampling: zerobot_runtime::learn::episodes::Sampling::GREEDY,
         world: if args.transfer {
             EvalWorld::Transfer(Default::default())
         } else {

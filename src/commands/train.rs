@@ -15,7 +15,7 @@ use zerobot_compiler::plan::ObjectMesh;
 use zerobot_runtime::EnvConfig;
 use zerobot_runtime::env::EnvContext;
 use zerobot_runtime::learn::cem::{evaluate_sequence_observed, load_cem_state};
-use zerobot_runtime::learn::episodes::{Learner, Unobserved, episode_horizon};
+use zerobot_runtime::learn::episodes::{Learner, Sampling, Unobserved, episode_horizon};
 use zerobot_runtime::learn::eval::{EvalHooks, EvalResult, Outcome, evaluate_observed};
 use zerobot_runtime::learn::net::ActorCritic;
 use zerobot_runtime::learn::train::{
@@ -213,6 +213,37 @@ pub struct EvalArgs {
     /// Envs shown in the --video (1 to 16).
     #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u16).range(1..=16), requires = "video")]
     pub video_envs: u16,
+    /// A diagnostic, not the paper's protocol: draw these parts of the policy as training does
+    /// instead of taking them greedily (argmax contacts, mean actions) — `contacts` from the
+    /// plan's p = (1−K)·softmax(V/T) + K/N after the warm-up, `actions` from the policy's
+    /// Gaussian, or `both` (the training's own behaviour). Seeded like the greedy evaluation.
+    #[arg(long, value_enum)]
+    pub sample: Option<SampleParts>,
+}
+
+/// The parts of the policy `zerobot eval --sample` draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SampleParts {
+    Contacts,
+    Actions,
+    Both,
+}
+
+impl SampleParts {
+    fn sampling(parts: Option<SampleParts>) -> Sampling {
+        match parts {
+            None => Sampling::GREEDY,
+            Some(SampleParts::Contacts) => Sampling {
+                contacts: true,
+                actions: false,
+            },
+            Some(SampleParts::Actions) => Sampling {
+                contacts: false,
+                actions: true,
+            },
+            Some(SampleParts::Both) => Sampling::TRAINING,
+        }
+    }
 }
 
 fn tracking_noise(text: &str) -> Result<TrackingNoise, String> {
@@ -248,6 +279,8 @@ pub enum EvalWorld {
 pub struct EvalSpec {
     pub envs: usize,
     pub episodes: usize,
+    /// [`Sampling::GREEDY`] everywhere but `zerobot eval --sample`.
+    pub sampling: Sampling,
     pub world: EvalWorld,
     pub success_at: SuccessAt,
     pub seed: u64,
@@ -480,6 +513,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         let spec = EvalSpec {
             envs: args.eval_envs,
             episodes: args.eval_episodes,
+            sampling: Sampling::GREEDY,
             world: EvalWorld::Trained,
             success_at: SuccessAt::End,
             seed: 0,
@@ -718,6 +752,13 @@ pub(crate) fn evaluate_learned(
 ) -> Result<EvalResult, String> {
     let episodes = spec.episodes.max(1);
     match learned {
+        Learned::Sequence(_) if spec.sampling != Sampling::GREEDY => {
+            return Err(
+                "this run learned an open-loop action sequence (CEM), which has no contacts or \
+                 action distribution to sample: evaluate it without --sample"
+                    .to_owned(),
+            );
+        }
         Learned::Sequence(mean) => {
             evaluate_sequence_observed(learner, mean, episodes, spec.seed, hooks)
         }
@@ -727,6 +768,7 @@ pub(crate) fn evaluate_learned(
             &state.observations,
             episodes,
             spec.seed,
+            spec.sampling,
             hooks,
         ),
     }
@@ -849,6 +891,7 @@ pub fn eval(args: &EvalArgs) -> ExitCode {
     let spec = EvalSpec {
         envs: args.envs,
         episodes: args.episodes,
+        sampling: SampleParts::sampling(args.sample),
         world: if args.transfer {
             EvalWorld::Transfer(args.tracking_noise.unwrap_or_default())
         } else {
@@ -911,7 +954,18 @@ pub fn eval(args: &EvalArgs) -> ExitCode {
             if args.json {
                 println!("{}", serde_json::to_string(&result).unwrap_or_default());
             } else {
-                println!("{}", eval_line(&result));
+                let line = eval_line(&result);
+                match args.sample {
+                    None => println!("{line}"),
+                    Some(parts) => println!(
+                        "{line} (sampled {}, not the greedy protocol)",
+                        match parts {
+                            SampleParts::Contacts => "contacts",
+                            SampleParts::Actions => "actions",
+                            SampleParts::Both => "contacts and actions",
+                        }
+                    ),
+                }
             }
             if let Some(path) = &args.outcomes {
                 if let Err(message) = write_outcomes(path, &outcomes) {

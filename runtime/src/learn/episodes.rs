@@ -44,6 +44,10 @@ pub struct Learner {
     /// Control steps of one episode.
     pub episode_steps: u32,
     pub candidates: usize,
+    /// The contact selection's uniform share K after the warm-up and its temperature T (the
+    /// plan's sampler), for an evaluation that samples contacts.
+    pub uniform_k: f64,
+    pub temperature: f64,
     /// Whether a grasp's goal-flow base waits while the fingers close (the plan's
     /// `action_space.grasp_base_waits`).
     pub grasp_waits: bool,
@@ -102,6 +106,8 @@ impl Learner {
             max_rotation: space.max_step_rotation as f32,
             episode_steps,
             candidates: space.sampler.candidates.max(1) as usize,
+            uniform_k: space.sampler.uniform_k,
+            temperature: space.sampler.temperature,
             grasp_waits: space.grasp_base_waits,
             vec_env,
         })
@@ -174,13 +180,39 @@ pub struct Acting<'a> {
     /// The networks on the plain (non-autodiff) device.
     pub model: &'a ActorCritic,
     pub observations: &'a RunningMeanStd,
-    /// Mean actions and argmax contacts (evaluation) instead of samples.
-    pub deterministic: bool,
+    /// Which parts are drawn (training) instead of taken greedily (evaluation: argmax
+    /// contacts, mean actions).
+    pub sampling: Sampling,
     /// The uniform share K and temperature T of the contact selection (training).
     pub uniform_k: f64,
     pub temperature: f64,
     /// Where the contact sampler's draws come from.
     pub streams: Streams,
+}
+
+/// Which parts of the policy a run of episodes draws from their distributions, as training
+/// does, instead of taking them greedily, as the paper's evaluation does (argmax contacts, mean
+/// actions). An evaluation that samples one part tells how much the greedy choice of that part
+/// gains or loses against what training itself does (`zerobot eval --sample`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Sampling {
+    /// Contacts drawn from p = (1−K)·softmax(V/T) + K/N instead of the argmax of V.
+    pub contacts: bool,
+    /// Actions drawn from the policy's Gaussian instead of its mean.
+    pub actions: bool,
+}
+
+impl Sampling {
+    /// Argmax contacts, mean actions: every evaluation's policy.
+    pub const GREEDY: Sampling = Sampling {
+        contacts: false,
+        actions: false,
+    };
+    /// Both drawn: the training's policy.
+    pub const TRAINING: Sampling = Sampling {
+        contacts: true,
+        actions: true,
+    };
 }
 
 /// The random streams of the contact decisions.
@@ -369,7 +401,7 @@ pub fn run_episodes_observed(
         let mut actions: Vec<Option<Action>> = vec![None; n];
         for (row, &i) in live.iter().enumerate() {
             let mean = &means[row * a..(row + 1) * a];
-            let sample: Vec<f32> = if acting.deterministic {
+            let sample: Vec<f32> = if !acting.sampling.actions {
                 mean.to_vec()
             } else {
                 mean.iter()
@@ -558,7 +590,7 @@ fn batch_values(learner: &Learner, acting: &Acting, rows: Vec<f32>, total: usize
 /// The candidate index to take given its `scores`: argmax at test time, else a draw from the
 /// softmax/uniform mixture; `None` when there is none.
 fn pick(acting: &Acting, scores: &[f32], rng: &mut SplitMix64) -> Option<usize> {
-    if acting.deterministic {
+    if !acting.sampling.contacts {
         argmax(scores)
     } else if scores.is_empty() {
         None

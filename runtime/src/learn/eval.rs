@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::EnvError;
 use crate::learn::episodes::{
-    Acting, EpisodeObserver, Learner, Streams, Unobserved, run_episodes_observed,
+    Acting, EpisodeObserver, Learner, Sampling, Streams, Unobserved, run_episodes_observed,
 };
 use crate::learn::net::ActorCritic;
 use crate::learn::normalize::RunningMeanStd;
@@ -87,6 +87,7 @@ pub fn evaluate(
         observations,
         episodes,
         seed,
+        Sampling::GREEDY,
         &mut EvalHooks::quiet(None),
     )
 }
@@ -205,21 +206,23 @@ impl EvalHooks<'static> {
     }
 }
 
-/// [`evaluate`], watched by `hooks`.
+/// [`evaluate`], watched by `hooks`, the policy acting as `sampling` says ([`Sampling::GREEDY`]
+/// is the paper's protocol; sampled contacts use the plan's K and T after the warm-up).
 pub fn evaluate_observed(
     learner: &mut Learner,
     model: &ActorCritic,
     observations: &RunningMeanStd,
     episodes: usize,
     seed: u64,
+    sampling: Sampling,
     hooks: &mut EvalHooks,
 ) -> Result<EvalResult, EnvError> {
     let acting = Acting {
         model,
         observations,
-        deterministic: true,
-        uniform_k: 0.0,
-        temperature: 1.0,
+        sampling,
+        uniform_k: learner.uniform_k,
+        temperature: learner.temperature,
         streams: Streams::PerEpisode,
     };
     let n = learner.num_envs();

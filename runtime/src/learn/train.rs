@@ -20,7 +20,7 @@ use burn::tensor::{Bytes, Device};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{BuildError, EnvError};
-use crate::learn::episodes::{Acting, Learner, Rollout, Streams, run_episodes};
+use crate::learn::episodes::{Acting, Learner, Rollout, Sampling, Streams, run_episodes};
 use crate::learn::net::ActorCritic;
 use crate::learn::normalize::{RewardScaler, RunningMeanStd};
 use crate::learn::ppo::{Batch, Hyper, UpdateStats, gae, update};
@@ -541,7 +541,7 @@ impl Trainer {
             let acting = Acting {
                 model: &inference,
                 observations: &self.state.observations,
-                deterministic: false,
+                sampling: Sampling::TRAINING,
                 uniform_k,
                 temperature: self.config.train.action_space.sampler.temperature,
                 streams: Streams::Shared,
@@ -680,7 +680,7 @@ impl Trainer {
         let acting = Acting {
             model: &model,
             observations: &self.state.observations,
-            deterministic: true,
+            sampling: Sampling::GREEDY,
             uniform_k: 0.0,
             temperature: 1.0,
             streams: Streams::Shared,
@@ -718,6 +718,7 @@ impl Trainer {
             &self.state.observations,
             rounds.max(1),
             seed,
+            Sampling::GREEDY,
             &mut crate::learn::eval::EvalHooks::quiet(sequential),
         )?)
     }
