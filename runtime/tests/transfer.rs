@@ -7,11 +7,12 @@ use std::path::Path;
 use burn::module::Module;
 use zerobot_plan::{self as plan, StageConfig};
 use zerobot_runtime::env::EnvContext;
+use zerobot_runtime::learn::episodes::episode_horizon;
 use zerobot_runtime::learn::episodes::{Acting, Learner, Sampling, Streams, run_episodes};
 use zerobot_runtime::learn::eval::{EvalResult, eval_seeds, evaluate};
 use zerobot_runtime::learn::net::ActorCritic;
 use zerobot_runtime::learn::normalize::RunningMeanStd;
-use zerobot_runtime::learn::train::training_device;
+use zerobot_runtime::learn::train::{EpisodeEnd, training_device};
 use zerobot_runtime::math::SplitMix64;
 use zerobot_runtime::shapes::Mesh;
 use zerobot_runtime::transfer::{Judge, Perception, TrackingNoise};
@@ -227,6 +228,37 @@ fn success_at_the_end_is_judged_after_the_last_step_and_a_settle() {
         assert_eq!(result.infos.successes[0], last, "step {step}");
         assert_eq!(result.infos.truncations[0], last, "step {step}");
     }
+}
+
+#[test]
+fn settled_training_episodes_are_judged_as_the_evaluations_judge() {
+    let config = bowl();
+    let horizon = episode_horizon(&config);
+    // `settled` is the evaluations' own rule (`Judge::at_end`: the last step, then the settle);
+    // the default `horizon` skips the settle.
+    assert_eq!(
+        EpisodeEnd::AtHorizonSettled.judge(&config),
+        Judge::at_end(horizon)
+    );
+    assert_eq!(
+        EpisodeEnd::AtHorizon.judge(&config),
+        Judge::AtEnd {
+            horizon,
+            settle: false
+        }
+    );
+    assert_eq!(EpisodeEnd::AtSuccess.judge(&config), Judge::AnyStep);
+    // A run's two flags (`run.json`) give its rule back; one written before `settle` existed
+    // (no flag: false) trains to the horizon without the settle, as it did.
+    for end in [
+        EpisodeEnd::AtSuccess,
+        EpisodeEnd::AtHorizon,
+        EpisodeEnd::AtHorizonSettled,
+    ] {
+        assert_eq!(EpisodeEnd::of(end.to_horizon(), end.settles()), end);
+    }
+    assert_eq!(EpisodeEnd::of(true, false), EpisodeEnd::AtHorizon);
+    assert_eq!(EpisodeEnd::of(false, true), EpisodeEnd::AtSuccess);
 }
 
 #[test]

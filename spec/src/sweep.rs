@@ -242,8 +242,10 @@ pub struct TrainingOverridesSpec {
     #[serde(default)]
     pub stopping: Option<StoppingSpec>,
     /// When a training episode ends: `horizon` (the default: always at the last step, success
-    /// judged there: the policy learns to stay in the goal, which the evaluations judge) or
-    /// `success` (at the first step in the goal).
+    /// judged there: the policy learns to stay in the goal, which the evaluations judge),
+    /// `success` (at the first step in the goal), or `settled` (at the horizon, then the
+    /// evaluations' 0.5 s settle before the last step's reward and success: training judges as
+    /// the evaluations do).
     #[serde(default)]
     pub episode_end: Option<Sp<EpisodeEndSpec>>,
     /// The scene's workspace box, world frame, metres (the task's `scene.workspace`): objects
@@ -268,6 +270,8 @@ pub enum EpisodeEndSpec {
     Success,
     /// At the horizon, success judged at its last step.
     Horizon,
+    /// At the horizon, success and the last reward judged after the evaluations' settle.
+    Settled,
 }
 
 /// An axis-aligned box, world frame, metres.

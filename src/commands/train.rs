@@ -80,7 +80,9 @@ pub struct TrainArgs {
     pub build_dir: Option<PathBuf>,
     /// When a training episode ends: always at the horizon with success judged at its last step
     /// (`horizon`, the default: the policy learns to stay in the goal, where every evaluation
-    /// judges it), or at the first step in the goal (`success`: the policy learns to get there).
+    /// judges it), the same followed by the evaluations' 0.5 s settle before the last step's
+    /// reward and success (`settled`: training judges exactly as the evaluations do), or at the
+    /// first step in the goal (`success`: the policy learns to get there).
     #[arg(long, value_enum, default_value_t = EpisodeEndArg::of(EpisodeEnd::default()))]
     pub episode_end: EpisodeEndArg,
     /// No progress display (by default a live bar on a terminal, a line every 5 s in a log).
@@ -125,6 +127,8 @@ pub const CHECKPOINT_EVAL_EPISODES: usize = 10;
 pub enum EpisodeEndArg {
     Success,
     Horizon,
+    /// At the horizon, judged after the evaluations' 0.5 s settle.
+    Settled,
 }
 
 impl EpisodeEndArg {
@@ -133,6 +137,15 @@ impl EpisodeEndArg {
         match end {
             EpisodeEnd::AtSuccess => EpisodeEndArg::Success,
             EpisodeEnd::AtHorizon => EpisodeEndArg::Horizon,
+            EpisodeEnd::AtHorizonSettled => EpisodeEndArg::Settled,
+        }
+    }
+
+    fn episode_end(self) -> EpisodeEnd {
+        match self {
+            EpisodeEndArg::Success => EpisodeEnd::AtSuccess,
+            EpisodeEndArg::Horizon => EpisodeEnd::AtHorizon,
+            EpisodeEndArg::Settled => EpisodeEnd::AtHorizonSettled,
         }
     }
 }
@@ -300,6 +313,9 @@ pub(crate) struct RunInfo {
     /// `horizon` when training episodes always run to the horizon (`--episode-end horizon`).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub(crate) to_horizon: bool,
+    /// With `to_horizon`: the last step settles before it is judged (`--episode-end settled`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub(crate) settle: bool,
     /// The stopping rule; absent in runs of a zerobot from before the confirmed rule, which
     /// stopped on the greedy window.
     #[serde(default = "greedy_window")]
@@ -439,7 +455,8 @@ pub fn train(args: &TrainArgs) -> ExitCode {
                 .time_limit
                 .unwrap_or(prepared.config.train.time_limit_s),
             envs: args.envs,
-            to_horizon: args.episode_end == EpisodeEndArg::Horizon,
+            to_horizon: args.episode_end.episode_end().to_horizon(),
+            settle: args.episode_end.episode_end().settles(),
             stopping: args.stopping_rule(),
             machine: Some(machine()),
         };
@@ -472,7 +489,7 @@ pub fn train(args: &TrainArgs) -> ExitCode {
         threads: None,
         progress: progress.sink(),
         stopping: info.stopping,
-        episode_end: EpisodeEnd::of(info.to_horizon),
+        episode_end: EpisodeEnd::of(info.to_horizon, info.settle),
     };
     let made = AnyTrainer::start(&config, &info.variant, &run_dir, &options, resume);
     let mut trainer = match made {

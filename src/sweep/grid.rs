@@ -72,9 +72,12 @@ pub struct TrainingOverrides {
     pub workspace: Option<([f64; 3], [f64; 3])>,
     /// Whether a grasp's goal-flow base waits while the fingers close.
     pub grasp_base_waits: Option<bool>,
-    /// Training episodes always run to the horizon (`episode_end: horizon`, the default), or
-    /// end at the first step in the goal (`episode_end: success`).
+    /// Training episodes always run to the horizon (`episode_end: horizon`, the default, or
+    /// `settled`), or end at the first step in the goal (`episode_end: success`).
     pub to_horizon: bool,
+    /// With `to_horizon`: the last step settles before it is judged (`episode_end: settled`).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub settle: bool,
     /// The contact sampler's keys the group replaces.
     #[serde(skip_serializing_if = "SamplerOverrides::is_empty")]
     pub contact_sampler: SamplerOverrides,
@@ -161,6 +164,7 @@ impl Default for TrainingOverrides {
             workspace: None,
             grasp_base_waits: None,
             to_horizon: EpisodeEnd::default().to_horizon(),
+            settle: EpisodeEnd::default().settles(),
             contact_sampler: SamplerOverrides::default(),
         }
     }
@@ -308,7 +312,13 @@ impl TrainingOverrides {
                 .episode_end
                 .as_ref()
                 .map_or(Self::default().to_horizon, |e| {
-                    e.value == zerobot_spec::sweep::EpisodeEndSpec::Horizon
+                    e.value != zerobot_spec::sweep::EpisodeEndSpec::Success
+                }),
+            settle: spec
+                .episode_end
+                .as_ref()
+                .map_or(Self::default().settle, |e| {
+                    e.value == zerobot_spec::sweep::EpisodeEndSpec::Settled
                 }),
             contact_sampler: SamplerOverrides::of(spec.contact_sampler.as_ref()),
         }
@@ -952,6 +962,7 @@ groups:
                 workspace: None,
                 grasp_base_waits: None,
                 to_horizon: true,
+                settle: false,
                 contact_sampler: SamplerOverrides::default(),
             }
         );
@@ -987,6 +998,14 @@ groups:
         let cells = two_tasks().expand(&at_success).expect("expands");
         assert!(!cells[12].training.to_horizon);
         assert!(cells[0].training.to_horizon);
+        // `episode_end: settled` runs to the horizon and settles before the last judgement.
+        let settled = GRID.replace(
+            "      envs: 256\n",
+            "      envs: 256\n      episode_end: settled\n",
+        );
+        let cells = two_tasks().expand(&settled).expect("expands");
+        assert!(cells[12].training.to_horizon && cells[12].training.settle);
+        assert!(cells[0].training.to_horizon && !cells[0].training.settle);
         // A group's `grasp_base_waits` reaches its cells only.
         let waits = GRID.replace(
             "      envs: 256\n",

@@ -291,6 +291,7 @@ pub fn run_cell(
             time_limit_s: variant,
             envs: None,
             to_horizon: cell.training.to_horizon,
+            settle: cell.training.settle,
             stopping: stopping_of(cell),
             machine: Some(machine()),
         };
@@ -342,7 +343,7 @@ pub fn run_cell(
         progress: progress.sink(),
         // The run's own rule (a run begun by an older zerobot keeps the greedy window it ran).
         stopping: info.stopping,
-        episode_end: EpisodeEnd::of(info.to_horizon),
+        episode_end: EpisodeEnd::of(info.to_horizon, info.settle),
     };
     let resume = run.join("checkpoint").exists();
     let trained_marker = run.join("trained.json");

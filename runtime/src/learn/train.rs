@@ -164,30 +164,41 @@ pub enum EpisodeEnd {
     /// and the sweeps' too).
     #[default]
     AtHorizon,
+    /// Always at the horizon, then the evaluations' settle ([`crate::transfer::FINAL_SETTLE_S`]
+    /// with the gripper held still) before the last step's reward and success: training judges
+    /// exactly as every evaluation does, and the last reward tells the policy where the object
+    /// came to rest (a can still rolling at the last step, a mug slipping out of the grasp).
+    AtHorizonSettled,
 }
 
 impl EpisodeEnd {
-    /// From a run's or a sweep cell's `to_horizon` flag.
-    pub fn of(to_horizon: bool) -> EpisodeEnd {
-        if to_horizon {
-            EpisodeEnd::AtHorizon
-        } else {
-            EpisodeEnd::AtSuccess
+    /// From a run's or a sweep cell's `to_horizon` and `settle` flags (`settle` only counts
+    /// with `to_horizon`).
+    pub fn of(to_horizon: bool, settle: bool) -> EpisodeEnd {
+        match (to_horizon, settle) {
+            (true, true) => EpisodeEnd::AtHorizonSettled,
+            (true, false) => EpisodeEnd::AtHorizon,
+            (false, _) => EpisodeEnd::AtSuccess,
         }
     }
 
-    /// Whether episodes always run to the horizon (the flag `of` reads).
+    /// Whether episodes always run to the horizon (the first flag `of` reads).
     pub fn to_horizon(self) -> bool {
-        self == EpisodeEnd::AtHorizon
+        self != EpisodeEnd::AtSuccess
+    }
+
+    /// Whether the last step settles before it is judged (the second flag `of` reads).
+    pub fn settles(self) -> bool {
+        self == EpisodeEnd::AtHorizonSettled
     }
 
     /// The success rule of a training env of `config`.
     pub fn judge(self, config: &EnvConfig) -> crate::transfer::Judge {
         match self {
             EpisodeEnd::AtSuccess => crate::transfer::Judge::AnyStep,
-            EpisodeEnd::AtHorizon => crate::transfer::Judge::AtEnd {
+            EpisodeEnd::AtHorizon | EpisodeEnd::AtHorizonSettled => crate::transfer::Judge::AtEnd {
                 horizon: crate::learn::episodes::episode_horizon(config),
-                settle: false,
+                settle: self.settles(),
             },
         }
     }
