@@ -1,8 +1,8 @@
 # yaml-language-server: $schema=../schema/sweep.schema.json
 # Issue 12's study of the value warm-up's length (docs/benchmarks.md, "A 20-episode value
 # warm-up by default"): the two tasks that miss the 120 s median, five seeds each, with the
-# task's own warm-up (the default group: 20 episodes per env, zerobot's default) and with 50
-# and 100 episodes per env (`training.contact_sampler.warmup_episodes`). One seed with 50
+# task's own warm-up (the default group: 20 episodes per env, zerobot's default), with 50, and
+# on push_up_ramp with 100 (`training.contact_sampler.warmup_episodes`). One seed with 50
 # confirmed pull_from_shelf after 85 iterations against 160 with 20, and lifted push_up_ramp's
 # final success from 42.7 to 59.8 %. Judged on the time to the confirmed threshold and the
 # final 2,560-episode evaluation in the training world.
@@ -32,7 +32,8 @@ groups:
       contact_sampler:
         warmup_episodes: 50
   - name: warmup_100
-    description: 100 warm-up episodes per env.
+    description: 100 warm-up episodes per env, on push_up_ramp only (the one 50 helped most).
+    tasks: [../tasks/push_up_ramp.yaml]
     training:
       contact_sampler:
         warmup_episodes: 100
