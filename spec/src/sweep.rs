@@ -17,7 +17,7 @@ use crate::diagnostic::{Diagnostic, sort_diagnostics};
 use crate::load::{MAX_TASK_FILE_BYTES, decode_task_text, parse_tree, widen_flow};
 use crate::node::{Node, NodeKind};
 use crate::span::{Sp, Span};
-use crate::training::ContactSamplerSpec;
+use crate::training::{ContactSamplerSpec, PpoSpec};
 use crate::validate::validate;
 
 /// The sweep format version this build reads.
@@ -260,6 +260,10 @@ pub struct TrainingOverridesSpec {
     /// meaning): each key written replaces the task's value, the others keep it.
     #[serde(default)]
     pub contact_sampler: Option<ContactSamplerSpec>,
+    /// PPO's keys (the task's `training.ppo`, same names, ranges and meaning): each key written
+    /// replaces the task's value, the others keep it.
+    #[serde(default)]
+    pub ppo: Option<PpoSpec>,
 }
 
 /// When a training episode ends.

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use zerobot_compiler::files::normalise;
-use zerobot_compiler::plan::SamplerConfig;
+use zerobot_compiler::plan::{PpoConfig, SamplerConfig};
 use zerobot_compiler::{CompileError, CompileOptions, compile_file};
 use zerobot_spec::diagnostic::{did_you_mean, sort_diagnostics};
 use zerobot_spec::sweep::{
@@ -19,7 +19,7 @@ use zerobot_spec::sweep::{
     StoppingRule as RuleSpec, StoppingSpec, SweepFile, TrainingOverridesSpec, decode_sweep_text,
     is_sweep_source, load_sweep,
 };
-use zerobot_spec::training::ContactSamplerSpec;
+use zerobot_spec::training::{ContactSamplerSpec, PpoSpec};
 use zerobot_spec::{Diagnostic, Sp, Span};
 
 use crate::report::render_text;
@@ -60,7 +60,7 @@ impl Cell {
 }
 
 /// A group's overrides of the task's training settings; `None` keeps the task's value.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrainingOverrides {
     /// Parallel simulated environments.
     pub envs: Option<u32>,
@@ -81,6 +81,107 @@ pub struct TrainingOverrides {
     /// The contact sampler's keys the group replaces.
     #[serde(skip_serializing_if = "SamplerOverrides::is_empty")]
     pub contact_sampler: SamplerOverrides,
+    /// The PPO keys the group replaces.
+    #[serde(skip_serializing_if = "PpoOverrides::is_empty")]
+    pub ppo: PpoOverrides,
+}
+
+/// A group's overrides of PPO (the task's `training.ppo`, lowered into the plan's `PpoConfig`);
+/// `None` keeps the task's value.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct PpoOverrides {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub learning_rate: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gamma: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gae_lambda: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clip: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rollout_steps: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub epochs: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub minibatches: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub value_coef: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub entropy_coef: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_grad_norm: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hidden: Option<Vec<u32>>,
+}
+
+impl PpoOverrides {
+    fn of(spec: Option<&PpoSpec>) -> Self {
+        let Some(s) = spec else {
+            return Self::default();
+        };
+        Self {
+            learning_rate: s.learning_rate.as_ref().map(|v| v.value),
+            gamma: s.gamma.as_ref().map(|v| v.value),
+            gae_lambda: s.gae_lambda.as_ref().map(|v| v.value),
+            clip: s.clip.as_ref().map(|v| v.value),
+            rollout_steps: s.rollout_steps.as_ref().map(|v| v.value),
+            epochs: s.epochs.as_ref().map(|v| v.value),
+            minibatches: s.minibatches.as_ref().map(|v| v.value),
+            value_coef: s.value_coef.as_ref().map(|v| v.value),
+            entropy_coef: s.entropy_coef.as_ref().map(|v| v.value),
+            max_grad_norm: s.max_grad_norm.as_ref().map(|v| v.value),
+            hidden: s
+                .hidden
+                .as_ref()
+                .map(|h| h.value.iter().map(|w| w.value).collect()),
+        }
+    }
+
+    /// Whether the group replaces none of PPO's keys.
+    pub fn is_empty(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Writes the replaced keys into a plan's PPO settings.
+    pub fn apply(&self, ppo: &mut PpoConfig) {
+        let PpoOverrides {
+            learning_rate,
+            gamma,
+            gae_lambda,
+            clip,
+            rollout_steps,
+            epochs,
+            minibatches,
+            value_coef,
+            entropy_coef,
+            max_grad_norm,
+            hidden,
+        } = self;
+        let set = |to: &mut f64, from: &Option<f64>| {
+            if let Some(v) = from {
+                *to = *v;
+            }
+        };
+        set(&mut ppo.learning_rate, learning_rate);
+        set(&mut ppo.gamma, gamma);
+        set(&mut ppo.gae_lambda, gae_lambda);
+        set(&mut ppo.clip, clip);
+        set(&mut ppo.value_coef, value_coef);
+        set(&mut ppo.entropy_coef, entropy_coef);
+        set(&mut ppo.max_grad_norm, max_grad_norm);
+        for (to, from) in [
+            (&mut ppo.rollout_steps, rollout_steps),
+            (&mut ppo.epochs, epochs),
+            (&mut ppo.minibatches, minibatches),
+        ] {
+            if let Some(v) = from {
+                *to = *v;
+            }
+        }
+        if let Some(widths) = hidden {
+            ppo.hidden.clone_from(widths);
+        }
+    }
 }
 
 /// A group's overrides of the contact sampler (the task's `training.contact_sampler`, lowered
@@ -166,6 +267,7 @@ impl Default for TrainingOverrides {
             to_horizon: EpisodeEnd::default().to_horizon(),
             settle: EpisodeEnd::default().settles(),
             contact_sampler: SamplerOverrides::default(),
+            ppo: PpoOverrides::default(),
         }
     }
 }
@@ -321,6 +423,7 @@ impl TrainingOverrides {
                     e.value == zerobot_spec::sweep::EpisodeEndSpec::Settled
                 }),
             contact_sampler: SamplerOverrides::of(spec.contact_sampler.as_ref()),
+            ppo: PpoOverrides::of(spec.ppo.as_ref()),
         }
     }
 }
@@ -631,7 +734,7 @@ pub fn expand(sweep_path: &Path, sweep: &SweepFile) -> Result<Vec<Cell>, Vec<Dia
                         variant: variant.value.clone(),
                         seed,
                         time_limit_s: group.time_limit_s,
-                        training: group.training,
+                        training: group.training.clone(),
                         evaluation,
                     });
                 }
@@ -964,6 +1067,7 @@ groups:
                 to_horizon: true,
                 settle: false,
                 contact_sampler: SamplerOverrides::default(),
+                ppo: PpoOverrides::default(),
             }
         );
         for cell in [default, paper] {
@@ -1029,6 +1133,22 @@ groups:
             }
         );
         assert!(cells[0].training.contact_sampler.is_empty());
+        // And PPO's.
+        let ppo = GRID.replace(
+            "      envs: 256\n",
+            "      envs: 256\n      ppo: {learning_rate: 0.0005, epochs: 10, hidden: [128, 128]}\n",
+        );
+        let cells = two_tasks().expand(&ppo).expect("expands");
+        assert_eq!(
+            cells[12].training.ppo,
+            PpoOverrides {
+                learning_rate: Some(0.0005),
+                epochs: Some(10),
+                hidden: Some(vec![128, 128]),
+                ..PpoOverrides::default()
+            }
+        );
+        assert!(cells[0].training.ppo.is_empty());
     }
 
     #[test]

@@ -152,6 +152,16 @@ pub fn cell_plan(plan: &Plan, cell: &Cell) -> Result<Plan, String> {
         train.action_space.grasp_base_waits = waits;
     }
     o.contact_sampler.apply(&mut train.action_space.sampler);
+    if !o.ppo.is_empty() {
+        let ppo = train.ppo.as_mut().ok_or_else(|| {
+            format!(
+                "group `{}` sets PPO keys, but variant `{}` does not train with PPO (it learns \
+                 an open-loop sequence with CEM): give the group variants that use PPO",
+                cell.group, cell.variant
+            )
+        })?;
+        o.ppo.apply(ppo);
+    }
     if let Some(envs) = o.envs {
         train.envs = envs;
     }
@@ -654,13 +664,14 @@ pub fn run_local(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sweep::grid::{Evaluation, SamplerOverrides, TrainingOverrides};
+    use crate::sweep::grid::{Evaluation, PpoOverrides, SamplerOverrides, TrainingOverrides};
     use zerobot_compiler::{CompileOptions, compile_file};
 
-    /// The repository's pull_from_shelf task, compiled without its assets.
-    fn pull_from_shelf() -> (Plan, PathBuf) {
+    /// The repository's slide_bowl task (zerobot and every baseline, TrajOpt-Rew's CEM among
+    /// them), compiled without its assets.
+    fn slide_bowl() -> (Plan, PathBuf) {
         let tasks = Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks");
-        let file = tasks.join("pull_from_shelf.yaml");
+        let file = tasks.join("slide_bowl.yaml");
         let options = CompileOptions {
             root: Some(tasks),
             allow_outside_root: false,
@@ -674,7 +685,7 @@ mod tests {
         Cell {
             group: "warmup".to_owned(),
             task_file: file,
-            task_name: "pull_from_shelf".to_owned(),
+            task_name: "slide_bowl".to_owned(),
             variant: "zerobot".to_owned(),
             seed: 0,
             time_limit_s: None,
@@ -685,7 +696,7 @@ mod tests {
 
     #[test]
     fn a_group_replaces_only_the_sampler_keys_it_names() {
-        let (plan, file) = pull_from_shelf();
+        let (plan, file) = slide_bowl();
         let sampler = |plan: &Plan| {
             let variant = plan.variants.iter().find(|v| v.name == "zerobot");
             variant
@@ -705,6 +716,39 @@ mod tests {
             ..TrainingOverrides::default()
         };
         let after = sampler(&cell_plan(&plan, &cell(file.clone(), training)).expect("plan"));
+        let zerobot = |plan: &Plan| {
+            let variant = plan.variants.iter().find(|v| v.name == "zerobot");
+            variant
+                .expect("zerobot variant")
+                .train
+                .ppo
+                .clone()
+                .expect("PPO")
+        };
+        let ppo_before = zerobot(&plan);
+        let training = TrainingOverrides {
+            ppo: PpoOverrides {
+                learning_rate: Some(ppo_before.learning_rate / 2.0),
+                hidden: Some(vec![32]),
+                ..PpoOverrides::default()
+            },
+            ..TrainingOverrides::default()
+        };
+        let changed = cell_plan(&plan, &cell(file.clone(), training.clone())).expect("plan");
+        let ppo_after = zerobot(&changed);
+        assert_eq!(ppo_after.learning_rate, ppo_before.learning_rate / 2.0);
+        assert_eq!(ppo_after.hidden, [32]);
+        assert_eq!(
+            (ppo_after.epochs, ppo_after.clip, ppo_after.gamma),
+            (ppo_before.epochs, ppo_before.clip, ppo_before.gamma)
+        );
+        // A CEM variant has no PPO to override: the cell says so instead of ignoring the keys.
+        let cem = Cell {
+            variant: "trajopt_rew".to_owned(),
+            ..cell(file.clone(), training)
+        };
+        let refused = cell_plan(&plan, &cem).expect_err("refused");
+        assert!(refused.contains("does not train with PPO"), "{refused}");
         assert_eq!(after.warmup_episodes, before.warmup_episodes + 30);
         assert_eq!(after.temperature, before.temperature * 2.0);
         let kept = |s: &zerobot_compiler::plan::SamplerConfig| {
