@@ -3,7 +3,8 @@
 # against the evaluations'"): its policies collapse and recover (seed 2: the greedy window at 4 %
 # over iterations 140–200, then 76 %; seed 0 trained with the settle: 61 % → 1 %), with updates at
 # an approximate KL of 0.02–0.03 and clip fractions of 0.25–0.33. Five seeds each at the task's
-# learning rate (the default group: 1e-3) and at 5e-4 and 3e-4 (`training.ppo.learning_rate`).
+# learning rate (the default group: 1e-3), at 5e-4 and 3e-4 (`training.ppo.learning_rate`), and
+# with the update stopped at an approximate KL of 0.015 (`training.ppo.target_kl`).
 # Judged on the time to the confirmed threshold and the final 2,560-episode evaluation in the
 # training world.
 #
@@ -11,7 +12,7 @@
 #   zerobot report docs/results/grasp_ppo/sweep -o docs/results/grasp_ppo
 version: 1
 sweep: grasp_ppo
-description: PPO's learning rate (1e-3, 5e-4, 3e-4) on grasp_handle.
+description: PPO's step size on grasp_handle (learning rate 1e-3, 5e-4, 3e-4; a KL-limited update).
 tasks: [../tasks/grasp_handle.yaml]
 variants: [zerobot]
 seeds: 5
@@ -34,3 +35,8 @@ groups:
     training:
       ppo:
         learning_rate: 0.0003
+  - name: target_kl
+    description: The task's learning rate, each update stopped after the epoch whose KL passes 0.015.
+    training:
+      ppo:
+        target_kl: 0.015

@@ -97,5 +97,6 @@ pub fn default_ppo() -> crate::PpoConfig {
         hidden: HIDDEN.to_vec(),
         normalize_observations: true,
         normalize_rewards: true,
+        target_kl: None,
     }
 }

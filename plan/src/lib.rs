@@ -500,6 +500,10 @@ pub struct PpoConfig {
     pub hidden: Vec<u32>,
     pub normalize_observations: bool,
     pub normalize_rewards: bool,
+    /// An update stops after the first epoch whose mean approximate KL exceeds this; `None`
+    /// (absent in plans from before the key): every epoch runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_kl: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

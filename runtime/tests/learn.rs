@@ -48,6 +48,7 @@ fn small_config(stage: &[&str]) -> EnvConfig {
         hidden: vec![16, 16],
         normalize_observations: true,
         normalize_rewards: true,
+        target_kl: None,
     });
     config
 }
@@ -236,6 +237,44 @@ fn gae_of_a_terminal_episode_is_the_discounted_return_minus_values() {
 
 /// A one-step problem with a known optimum: observation s ∈ [−1, 1]², reward −(a − a*(s))² per
 /// action dimension with a*(s) = (0.5·s₀ − 0.3, −0.4·s₁). PPO has to find the linear map.
+/// The optimal action of the analytic bandit in state `s`.
+fn bandit_optimum(s: &[f32]) -> [f32; 2] {
+    [0.5 * s[0] - 0.3, -0.4 * s[1]]
+}
+
+/// One rollout of the analytic bandit (512 one-step episodes, reward minus the squared distance
+/// to [`bandit_optimum`]) drawn from `model`'s policy.
+fn bandit_batch(model: &ActorCritic, rng: &mut SplitMix64, device: &burn::tensor::Device) -> Batch {
+    let inference = model.valid();
+    let n = 512;
+    let obs: Vec<f32> = (0..2 * n).map(|_| rng.uniform(-1.0, 1.0) as f32).collect();
+    let mean = host(inference.policy.forward(matrix(obs.clone(), n, 2, device)));
+    let values = host(inference.values(matrix(obs.clone(), n, 2, device)));
+    let log_std = host(inference.log_std.val());
+    let mut batch = Batch {
+        observation_size: 2,
+        action_size: 2,
+        observations: obs.clone(),
+        ..Batch::default()
+    };
+    for i in 0..n {
+        let m = &mean[2 * i..2 * i + 2];
+        let a: Vec<f32> = m
+            .iter()
+            .zip(&log_std)
+            .map(|(m, s)| m + s.exp() * rng.normal() as f32)
+            .collect();
+        let target = bandit_optimum(&obs[2 * i..2 * i + 2]);
+        let reward = -((a[0] - target[0]).powi(2) + (a[1] - target[1]).powi(2));
+        let (adv, ret) = gae(&[reward], &[values[i]], 0.0, 0.99, 0.95);
+        batch.log_probs.push(gaussian_log_prob(&a, m, &log_std));
+        batch.actions.extend(a);
+        batch.advantages.extend(adv);
+        batch.returns.extend(ret);
+    }
+    batch
+}
+
 #[test]
 fn ppo_learns_an_analytic_bandit_in_seconds() {
     let device = training_device();
@@ -249,9 +288,9 @@ fn ppo_learns_an_analytic_bandit_in_seconds() {
         value_coef: 0.5,
         entropy_coef: 0.0,
         max_grad_norm: 0.5,
+        target_kl: None,
     };
     let mut rng = SplitMix64::new(4);
-    let optimum = |s: &[f32]| [0.5 * s[0] - 0.3, -0.4 * s[1]];
     let error = |model: &ActorCritic, rng: &mut SplitMix64| {
         let obs: Vec<f32> = (0..512).map(|_| rng.uniform(-1.0, 1.0) as f32).collect();
         let mean = host(
@@ -262,7 +301,7 @@ fn ppo_learns_an_analytic_bandit_in_seconds() {
         );
         (0..256)
             .map(|i| {
-                let a = optimum(&obs[2 * i..2 * i + 2]);
+                let a = bandit_optimum(&obs[2 * i..2 * i + 2]);
                 ((mean[2 * i] - a[0]).powi(2) + (mean[2 * i + 1] - a[1]).powi(2)).sqrt()
             })
             .sum::<f32>()
@@ -270,33 +309,7 @@ fn ppo_learns_an_analytic_bandit_in_seconds() {
     };
     let before = error(&model, &mut rng);
     for _ in 0..60 {
-        let inference = model.valid();
-        let n = 512;
-        let obs: Vec<f32> = (0..2 * n).map(|_| rng.uniform(-1.0, 1.0) as f32).collect();
-        let mean = host(inference.policy.forward(matrix(obs.clone(), n, 2, &device)));
-        let values = host(inference.values(matrix(obs.clone(), n, 2, &device)));
-        let log_std = host(inference.log_std.val());
-        let mut batch = Batch {
-            observation_size: 2,
-            action_size: 2,
-            observations: obs.clone(),
-            ..Batch::default()
-        };
-        for i in 0..n {
-            let m = &mean[2 * i..2 * i + 2];
-            let a: Vec<f32> = m
-                .iter()
-                .zip(&log_std)
-                .map(|(m, s)| m + s.exp() * rng.normal() as f32)
-                .collect();
-            let target = optimum(&obs[2 * i..2 * i + 2]);
-            let reward = -((a[0] - target[0]).powi(2) + (a[1] - target[1]).powi(2));
-            let (adv, ret) = gae(&[reward], &[values[i]], 0.0, 0.99, 0.95);
-            batch.log_probs.push(gaussian_log_prob(&a, m, &log_std));
-            batch.actions.extend(a);
-            batch.advantages.extend(adv);
-            batch.returns.extend(ret);
-        }
+        let batch = bandit_batch(&model, &mut rng, &device);
         let (next, stats) = update(model, &mut optimizer, &batch, &hyper, &mut rng, &device);
         assert!(stats.grad_norm.is_finite() && stats.value_loss.is_finite());
         model = next;
@@ -306,6 +319,44 @@ fn ppo_learns_an_analytic_bandit_in_seconds() {
         before > 0.3 && after < 0.08,
         "mean distance to the optimal action: {before} before, {after} after"
     );
+}
+
+#[test]
+fn a_target_kl_stops_the_update_after_the_epoch_that_passes_it() {
+    let device = training_device();
+    let start = ActorCritic::new(2, 2, &[32, 32], -0.7, 1, &device);
+    let batch = bandit_batch(&start, &mut SplitMix64::new(5), &device);
+    let run = |target_kl: Option<f32>| {
+        let hyper = Hyper {
+            learning_rate: 3e-3,
+            clip: 0.2,
+            epochs: 4,
+            minibatches: 4,
+            value_coef: 0.5,
+            entropy_coef: 0.0,
+            max_grad_norm: 0.5,
+            target_kl,
+        };
+        let mut optimizer = AdamConfig::new().with_epsilon(1e-5).init();
+        let (model, stats) = update(
+            start.clone(),
+            &mut optimizer,
+            &batch,
+            &hyper,
+            &mut SplitMix64::new(6),
+            &device,
+        );
+        (model.flat_parameters(), stats)
+    };
+    let (all, full) = run(None);
+    assert_eq!(full.epochs, 4);
+    assert!(full.approx_kl > 0.0);
+    // A target below the first epoch's divergence stops after it.
+    let (_, stopped) = run(Some(full.approx_kl * 1e-3));
+    assert_eq!(stopped.epochs, 1);
+    // One above every epoch's changes nothing, bit for bit.
+    let (same, unstopped) = run(Some(1e3));
+    assert_eq!((unstopped, same), (full, all));
 }
 
 #[test]

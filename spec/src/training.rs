@@ -153,6 +153,12 @@ pub struct PpoSpec {
     #[serde(default)]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub max_grad_norm: Option<Sp<f64>>,
+    /// An update stops after the first epoch whose mean approximate KL divergence between the
+    /// rollout's policy and the updated one exceeds this (CleanRL's and Stable-Baselines3's
+    /// `target_kl`). Default: none, every epoch runs.
+    #[serde(default)]
+    #[schemars(extend("exclusiveMinimum" = 0))]
+    pub target_kl: Option<Sp<f64>>,
     /// Hidden layer widths of the policy and value MLPs: 1 to 8 layers, each 1 to 4096 wide.
     /// Default `[64, 64]`.
     #[serde(default)]

@@ -112,6 +112,8 @@ pub struct PpoOverrides {
     pub max_grad_norm: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hidden: Option<Vec<u32>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub target_kl: Option<f64>,
 }
 
 impl PpoOverrides {
@@ -134,6 +136,7 @@ impl PpoOverrides {
                 .hidden
                 .as_ref()
                 .map(|h| h.value.iter().map(|w| w.value).collect()),
+            target_kl: s.target_kl.as_ref().map(|v| v.value),
         }
     }
 
@@ -156,6 +159,7 @@ impl PpoOverrides {
             entropy_coef,
             max_grad_norm,
             hidden,
+            target_kl,
         } = self;
         let set = |to: &mut f64, from: &Option<f64>| {
             if let Some(v) = from {
@@ -180,6 +184,9 @@ impl PpoOverrides {
         }
         if let Some(widths) = hidden {
             ppo.hidden.clone_from(widths);
+        }
+        if let Some(kl) = target_kl {
+            ppo.target_kl = Some(*kl);
         }
     }
 }

@@ -217,6 +217,7 @@ fn lower_ppo(lowerer: &mut Lowerer, ppo: Option<&PpoSpec>) -> PpoConfig {
         hidden,
         normalize_observations: true,
         normalize_rewards: true,
+        target_kl: ppo.and_then(|p| p.target_kl.as_ref()).map(|t| t.value),
     }
 }
 

@@ -20,6 +20,8 @@ pub struct Hyper {
     pub value_coef: f32,
     pub entropy_coef: f32,
     pub max_grad_norm: f32,
+    /// Stop after the first epoch whose mean approximate KL exceeds this (`None`: every epoch).
+    pub target_kl: Option<f32>,
 }
 
 /// GAE(λ) over one trajectory segment: `values[t]` = V(s_t), `bootstrap` = V(s_T) after the
@@ -80,9 +82,11 @@ impl Batch {
     }
 }
 
-/// Means over the update's minibatches.
+/// Means over the update's minibatches, and the epochs it ran.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct UpdateStats {
+    /// Epochs run: `Hyper::epochs`, or fewer when `target_kl` stopped the update.
+    pub epochs: u32,
     pub policy_loss: f32,
     pub value_loss: f32,
     pub entropy: f32,
@@ -115,6 +119,7 @@ pub fn update(
             let j = (rng.next_u64() % (i as u64 + 1)) as usize;
             order.swap(i, j);
         }
+        let (epoch_kl, epoch_count) = (stats.approx_kl, count);
         for chunk in order.chunks(size) {
             let (next, mb) = minibatch_step(model, optimizer, batch, chunk, hyper, device);
             model = next;
@@ -125,6 +130,11 @@ pub fn update(
             stats.clip_fraction += mb.clip_fraction;
             stats.grad_norm += mb.grad_norm;
             count += 1;
+        }
+        stats.epochs += 1;
+        let kl = (stats.approx_kl - epoch_kl) / (count - epoch_count).max(1) as f32;
+        if hyper.target_kl.is_some_and(|target| kl > target) {
+            break;
         }
     }
     let c = count.max(1) as f32;
@@ -205,6 +215,8 @@ fn minibatch_step(
         .count() as f32
         / b as f32;
     let stats = UpdateStats {
+        // A minibatch is not an epoch: `update` counts those.
+        epochs: 0,
         policy_loss: policy_loss.into_scalar::<f32>(),
         value_loss: value_loss.into_scalar::<f32>(),
         entropy: entropy.into_scalar::<f32>(),

@@ -583,6 +583,7 @@ impl Trainer {
             value_coef: self.ppo.value_coef as f32,
             entropy_coef: self.ppo.entropy_coef as f32,
             max_grad_norm: self.ppo.max_grad_norm as f32,
+            target_kl: self.ppo.target_kl.map(|t| t as f32),
         };
         let model = self.model.clone();
         let (model, stats) = update(
