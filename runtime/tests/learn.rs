@@ -242,6 +242,20 @@ fn bandit_optimum(s: &[f32]) -> [f32; 2] {
     [0.5 * s[0] - 0.3, -0.4 * s[1]]
 }
 
+/// PPO's settings for the analytic bandit: 4 epochs of 4 minibatches.
+fn bandit_hyper(target_kl: Option<f32>) -> Hyper {
+    Hyper {
+        learning_rate: 3e-3,
+        clip: 0.2,
+        epochs: 4,
+        minibatches: 4,
+        value_coef: 0.5,
+        entropy_coef: 0.0,
+        max_grad_norm: 0.5,
+        target_kl,
+    }
+}
+
 /// One rollout of the analytic bandit (512 one-step episodes, reward minus the squared distance
 /// to [`bandit_optimum`]) drawn from `model`'s policy.
 fn bandit_batch(model: &ActorCritic, rng: &mut SplitMix64, device: &burn::tensor::Device) -> Batch {
@@ -280,16 +294,7 @@ fn ppo_learns_an_analytic_bandit_in_seconds() {
     let device = training_device();
     let mut model = ActorCritic::new(2, 2, &[32, 32], -0.7, 1, &device);
     let mut optimizer = AdamConfig::new().with_epsilon(1e-5).init();
-    let hyper = Hyper {
-        learning_rate: 3e-3,
-        clip: 0.2,
-        epochs: 4,
-        minibatches: 4,
-        value_coef: 0.5,
-        entropy_coef: 0.0,
-        max_grad_norm: 0.5,
-        target_kl: None,
-    };
+    let hyper = bandit_hyper(None);
     let mut rng = SplitMix64::new(4);
     let error = |model: &ActorCritic, rng: &mut SplitMix64| {
         let obs: Vec<f32> = (0..512).map(|_| rng.uniform(-1.0, 1.0) as f32).collect();
@@ -327,16 +332,7 @@ fn a_target_kl_stops_the_update_after_the_epoch_that_passes_it() {
     let start = ActorCritic::new(2, 2, &[32, 32], -0.7, 1, &device);
     let batch = bandit_batch(&start, &mut SplitMix64::new(5), &device);
     let run = |target_kl: Option<f32>| {
-        let hyper = Hyper {
-            learning_rate: 3e-3,
-            clip: 0.2,
-            epochs: 4,
-            minibatches: 4,
-            value_coef: 0.5,
-            entropy_coef: 0.0,
-            max_grad_norm: 0.5,
-            target_kl,
-        };
+        let hyper = bandit_hyper(target_kl);
         let mut optimizer = AdamConfig::new().with_epsilon(1e-5).init();
         let (model, stats) = update(
             start.clone(),
@@ -397,20 +393,9 @@ fn a_resumed_run_repeats_the_next_update_exactly() {
 #[test]
 fn evaluation_is_deterministic_and_uses_argmax_contacts() {
     let config = small_config(&["push", "grasp"]);
-    let device = training_device();
     let run = |seed: u64| {
         let mut learner = Learner::new(&config, 4, Some(1)).expect("learner");
-        let model = ActorCritic::new(
-            learner.observation_size,
-            learner.action_size,
-            &[16, 16],
-            -1.0,
-            3,
-            &device,
-        )
-        .valid();
-        let stats =
-            zerobot_runtime::learn::normalize::RunningMeanStd::new(learner.observation_size);
+        let (model, stats) = common::untrained_policy(&learner, 3);
         evaluate(&mut learner, &model, &stats, 2, seed).expect("evaluation")
     };
     let a = run(0);
@@ -423,20 +408,9 @@ fn evaluation_is_deterministic_and_uses_argmax_contacts() {
 #[test]
 fn a_sampled_evaluation_is_seeded_and_acts_otherwise_than_the_greedy_one() {
     let config = small_config(&["push"]);
-    let device = training_device();
     let run = |sampling: Sampling| {
         let mut learner = Learner::new(&config, 4, Some(1)).expect("learner");
-        let model = ActorCritic::new(
-            learner.observation_size,
-            learner.action_size,
-            &[16, 16],
-            -1.0,
-            3,
-            &device,
-        )
-        .valid();
-        let stats =
-            zerobot_runtime::learn::normalize::RunningMeanStd::new(learner.observation_size);
+        let (model, stats) = common::untrained_policy(&learner, 3);
         let mut hooks = EvalHooks::quiet(None);
         evaluate_observed(&mut learner, &model, &stats, 2, 0, sampling, &mut hooks)
             .expect("evaluation")
@@ -465,16 +439,7 @@ fn a_sampled_evaluation_is_seeded_and_acts_otherwise_than_the_greedy_one() {
 /// The greedy evaluation through [`evaluate`] (the paper's protocol), for comparison.
 fn evaluate_greedy_again(config: &EnvConfig) -> zerobot_runtime::learn::eval::EvalResult {
     let mut learner = Learner::new(config, 4, Some(1)).expect("learner");
-    let model = ActorCritic::new(
-        learner.observation_size,
-        learner.action_size,
-        &[16, 16],
-        -1.0,
-        3,
-        &training_device(),
-    )
-    .valid();
-    let stats = zerobot_runtime::learn::normalize::RunningMeanStd::new(learner.observation_size);
+    let (model, stats) = common::untrained_policy(&learner, 3);
     evaluate(&mut learner, &model, &stats, 2, 0).expect("evaluation")
 }
 

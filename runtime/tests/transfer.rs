@@ -4,7 +4,6 @@ mod common;
 
 use std::path::Path;
 
-use burn::module::Module;
 use zerobot_plan::{self as plan, StageConfig};
 use zerobot_runtime::env::EnvContext;
 use zerobot_runtime::learn::episodes::episode_horizon;
@@ -12,7 +11,7 @@ use zerobot_runtime::learn::episodes::{Acting, Learner, Sampling, Streams, run_e
 use zerobot_runtime::learn::eval::{EvalResult, eval_seeds, evaluate};
 use zerobot_runtime::learn::net::ActorCritic;
 use zerobot_runtime::learn::normalize::RunningMeanStd;
-use zerobot_runtime::learn::train::{EpisodeEnd, training_device};
+use zerobot_runtime::learn::train::EpisodeEnd;
 use zerobot_runtime::math::SplitMix64;
 use zerobot_runtime::shapes::Mesh;
 use zerobot_runtime::transfer::{Judge, Perception, TrackingNoise};
@@ -70,16 +69,7 @@ fn in_another_frame(config: &EnvConfig, object_from_other: Pose, dir: &Path) -> 
 
 fn model(config: &EnvConfig) -> (ActorCritic, RunningMeanStd) {
     let learner = Learner::new(config, 1, Some(1)).expect("learner");
-    let model = ActorCritic::new(
-        learner.observation_size,
-        learner.action_size,
-        &[16, 16],
-        -1.0,
-        7,
-        &training_device(),
-    )
-    .valid();
-    (model, RunningMeanStd::new(learner.observation_size))
+    common::untrained_policy(&learner, 7)
 }
 
 fn evaluate_in(

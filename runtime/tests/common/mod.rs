@@ -7,6 +7,29 @@ use std::path::{Path, PathBuf};
 use zerobot_plan::*;
 use zerobot_runtime::EnvConfig;
 
+/// An untrained policy for `learner`'s envs (64 × 64 would be the default; 16 × 16 here, network
+/// seed `seed`) on the plain backend, and fresh observation statistics.
+pub fn untrained_policy(
+    learner: &zerobot_runtime::learn::episodes::Learner,
+    seed: u64,
+) -> (
+    zerobot_runtime::learn::net::ActorCritic,
+    zerobot_runtime::learn::normalize::RunningMeanStd,
+) {
+    use burn::module::Module;
+    let model = zerobot_runtime::learn::net::ActorCritic::new(
+        learner.observation_size,
+        learner.action_size,
+        &[16, 16],
+        -1.0,
+        seed,
+        &zerobot_runtime::learn::train::training_device(),
+    )
+    .valid();
+    let stats = zerobot_runtime::learn::normalize::RunningMeanStd::new(learner.observation_size);
+    (model, stats)
+}
+
 pub fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
