@@ -4,7 +4,8 @@
 # over iterations 140–200, then 76 %; seed 0 trained with the settle: 61 % → 1 %), with updates at
 # an approximate KL of 0.02–0.03 and clip fractions of 0.25–0.33. Five seeds each at the task's
 # learning rate (the default group: 1e-3), at 5e-4 and 3e-4 (`training.ppo.learning_rate`), and
-# with the update stopped at an approximate KL of 0.015 (`training.ppo.target_kl`).
+# with the update stopped at an approximate KL of 0.015 (`training.ppo.target_kl`), and with an
+# entropy bonus of 0.01 (`training.ppo.entropy_coef`; the default 0 lets the entropy fall all run).
 # Judged on the time to the confirmed threshold and the final 2,560-episode evaluation in the
 # training world.
 #
@@ -12,7 +13,7 @@
 #   zerobot report docs/results/grasp_ppo/sweep -o docs/results/grasp_ppo
 version: 1
 sweep: grasp_ppo
-description: PPO's step size on grasp_handle (learning rate 1e-3, 5e-4, 3e-4; a KL-limited update).
+description: PPO's step size and entropy on grasp_handle (learning rate 1e-3, 5e-4, 3e-4; a KL-limited update; an entropy bonus).
 tasks: [../tasks/grasp_handle.yaml]
 variants: [zerobot]
 seeds: 5
@@ -40,3 +41,8 @@ groups:
     training:
       ppo:
         target_kl: 0.015
+  - name: entropy_001
+    description: The task's learning rate with an entropy bonus of 0.01 (the entropy falls all run without one).
+    training:
+      ppo:
+        entropy_coef: 0.01
