@@ -543,6 +543,35 @@ fn the_octree_variant_trains_with_zoomed_contacts() {
     assert!(m.candidates_valid > 0 && m.candidates_valid <= m.candidates_sampled);
 }
 
+/// `selection_top_p` (metrics.csv) is the mean probability of the most likely candidate in
+/// training's contact draws: 1 when the softmax is an argmax and nothing is uniform, 1/N for
+/// uniform draws among N valid candidates, K/N + (1 − K) with a sharp softmax and K uniform.
+#[test]
+fn the_selection_figure_says_how_close_to_the_argmax_the_draws_come() {
+    let top_p = |uniform_k: f64, temperature: f64| {
+        let mut config = small_config(&["push"]);
+        let sampler = &mut config.train.action_space.sampler;
+        sampler.candidates = 64;
+        sampler.warmup_episodes = 0;
+        sampler.uniform_k = uniform_k;
+        sampler.temperature = temperature;
+        let dir = tempfile::tempdir().expect("tempdir");
+        let mut options = tiny_options(Some(1));
+        options.envs = Some(4);
+        let mut trainer = Trainer::new(&config, "zerobot", dir.path(), &options).expect("trainer");
+        let m = trainer.iterate().expect("an iteration");
+        assert!(m.candidates_valid > 4, "{m:?}");
+        m.selection_top_p.expect("training draws its contacts")
+    };
+    let argmax = top_p(0.0, 1e-6);
+    assert!((argmax - 1.0).abs() < 1e-9, "{argmax}");
+    let uniform = top_p(1.0, 0.1);
+    assert!((1.0 / 64.0..0.5).contains(&uniform), "{uniform}");
+    let half = top_p(0.5, 1e-6);
+    assert!(half > 0.5 + 0.5 / 64.0 - 1e-9 && half < argmax, "{half}");
+    assert!(half > uniform, "{half} {uniform}");
+}
+
 fn tiny_options(max_iterations: Option<u64>) -> TrainOptions {
     TrainOptions {
         seed: 5,

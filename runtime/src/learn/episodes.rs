@@ -315,6 +315,11 @@ pub struct Rollout {
     /// is in the way of.
     pub contacts_chosen: usize,
     pub contacts_refused: usize,
+    /// Draws from the selection probabilities (sampled contacts only; an argmax is no draw), and
+    /// the sum over them of the most likely candidate's probability: how close to the argmax
+    /// training's contacts come (`selection_top_p` in `metrics.csv`).
+    pub selection_draws: usize,
+    pub selection_top_p_sum: f64,
     pub nan_resets: usize,
     pub workspace_resets: usize,
     pub env_steps: usize,
@@ -332,6 +337,12 @@ impl Rollout {
             .map(|t| t.rewards.iter().map(|&r| f64::from(r)).sum::<f64>())
             .sum::<f64>()
             / n
+    }
+
+    /// The mean over the draws of the most likely candidate's probability; `None` without a
+    /// draw (greedy contacts, or no contact selection).
+    pub fn selection_top_p(&self) -> Option<f64> {
+        (self.selection_draws > 0).then(|| self.selection_top_p_sum / self.selection_draws as f64)
     }
 }
 
@@ -568,7 +579,7 @@ pub fn choose_contacts(
         }
         let scores = &values[offset..offset + candidates.len()];
         offset += candidates.len();
-        chosen[i] = pick(acting, scores, rng)
+        chosen[i] = pick(acting, scores, rng, rollout)
             .and_then(|k| Some((candidates.into_iter().nth(k)?, *scores.get(k)?)));
     }
     Ok(chosen)
@@ -588,14 +599,21 @@ fn batch_values(learner: &Learner, acting: &Acting, rows: Vec<f32>, total: usize
 }
 
 /// The candidate index to take given its `scores`: argmax at test time, else a draw from the
-/// softmax/uniform mixture; `None` when there is none.
-fn pick(acting: &Acting, scores: &[f32], rng: &mut SplitMix64) -> Option<usize> {
+/// softmax/uniform mixture (counted in `rollout`'s selection figures); `None` when there is none.
+fn pick(
+    acting: &Acting,
+    scores: &[f32],
+    rng: &mut SplitMix64,
+    rollout: &mut Rollout,
+) -> Option<usize> {
     if !acting.sampling.contacts {
         argmax(scores)
     } else if scores.is_empty() {
         None
     } else {
         let p = selection_probabilities(scores, acting.uniform_k, acting.temperature);
+        rollout.selection_draws += 1;
+        rollout.selection_top_p_sum += p.iter().copied().fold(0.0, f64::max);
         Some(sample_index(&p, rng))
     }
 }
@@ -690,7 +708,7 @@ fn choose_octree_contacts(
             if cells[i].is_none() {
                 continue;
             }
-            match pick(acting, scores, rng) {
+            match pick(acting, scores, rng, rollout) {
                 Some(k) => {
                     cells[i] = Some(found[k].0);
                     chosen[i] = Some((found[k].1, scores[k]));

@@ -32,7 +32,7 @@ use zerobot_plan::{Algorithm, PpoConfig};
 /// The policy's initial log standard deviation (σ ≈ 0.37 of the step limit).
 pub const INITIAL_LOG_STD: f32 = -1.0;
 /// The columns of `metrics.csv`, in order.
-pub const METRICS_COLUMNS: &str = "iteration,wall_s,env_steps,episodes,success_rate,window_success_rate,eval_success_rate,mean_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,candidates_sampled,candidates_valid,no_valid_contact,nan_resets,workspace_resets,uniform_k,rollout_s,update_s,stopping_rule,stopping_episodes,confirm_success_rate";
+pub const METRICS_COLUMNS: &str = "iteration,wall_s,env_steps,episodes,success_rate,window_success_rate,eval_success_rate,mean_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,candidates_sampled,candidates_valid,no_valid_contact,nan_resets,workspace_resets,uniform_k,rollout_s,update_s,stopping_rule,stopping_episodes,confirm_success_rate,selection_top_p";
 
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
@@ -372,6 +372,9 @@ pub struct IterationMetrics {
     pub stopping_rule: Option<&'static str>,
     pub stopping_episodes: Option<usize>,
     pub confirm_success_rate: Option<f64>,
+    /// The mean probability of the most likely candidate in the iteration's contact draws (1:
+    /// the argmax every time; K/N + (1 − K)/N: uniform); `None` without sampled contacts.
+    pub selection_top_p: Option<f64>,
 }
 
 impl IterationMetrics {
@@ -386,7 +389,7 @@ impl IterationMetrics {
             None => ",,,,,".to_owned(),
         };
         format!(
-            "{},{:.3},{},{},{:.4},{:.4},{},{:.5},{update},{},{},{},{},{},{},{:.3},{:.3},{},{},{}",
+            "{},{:.3},{},{},{:.4},{:.4},{},{:.5},{update},{},{},{},{},{},{},{:.3},{:.3},{},{},{},{}",
             self.iteration,
             self.wall_s,
             self.env_steps,
@@ -406,6 +409,7 @@ impl IterationMetrics {
             self.stopping_rule.unwrap_or_default(),
             or_blank(self.stopping_episodes.map(|n| n.to_string())),
             or_blank(self.confirm_success_rate.map(|r| format!("{r:.4}"))),
+            or_blank(self.selection_top_p.map(|p| format!("{p:.4}"))),
         )
     }
 }
@@ -570,6 +574,8 @@ impl Trainer {
                 all.nan_resets += r.nan_resets;
                 all.workspace_resets += r.workspace_resets;
                 all.env_steps += r.env_steps;
+                all.selection_draws += r.selection_draws;
+                all.selection_top_p_sum += r.selection_top_p_sum;
             }
             all
         };
@@ -639,6 +645,7 @@ impl Trainer {
             nan_resets: rollout.nan_resets,
             workspace_resets: rollout.workspace_resets,
             uniform_k: Some(uniform_k),
+            selection_top_p: rollout.selection_top_p(),
             rollout_s,
             update_s,
             ..IterationMetrics::default()
