@@ -5,7 +5,7 @@
 # value warm-up's end (K 0.9 → 0.1: seed 1 from 23 % to 0 %, seed 4 from 24 % to 2 %, and 0–9 %
 # for 20–40 iterations; docs/benchmarks.md, "The contact selection's temperature"); with
 # T = 1.0 neither seed collapsed (50 iterations), and K = 0.3 at T = 0.1 collapsed as before.
-# The default group is grasp_handle's seed 0 only: the five-seed defaults of the same training
+# Run with two seeds (below). The default group is grasp_handle's seed 0 only: the five-seed defaults of the same training
 # code are the warm-up sweep's default group (pull_from_shelf, push_up_ramp; docs/results/warmup)
 # and grasp_ppo's (grasp_handle). Judged on the time to the confirmed threshold and the final
 # 2,560-episode evaluation in the training world.
@@ -34,7 +34,11 @@ groups:
       - ../tasks/pull_from_shelf.yaml
       - ../tasks/grasp_handle.yaml
       - ../tasks/push_up_ramp.yaml
-    seeds: 5
+    # Two seeds, not five: the first four cells all lost to the default (grasp_handle s0 61.7 %
+    # final where the default confirmed, s1 0 % from iteration 60 on; pull_from_shelf s0 235
+    # iterations against 160; push_up_ramp s0 20.8 % against 51.2 %), so seeds 2–4 were
+    # cancelled for the node's next sweeps (docs/benchmarks.md).
+    seeds: [0, 1]
     training:
       contact_sampler:
         temperature: 1.0
