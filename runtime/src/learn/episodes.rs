@@ -339,6 +339,22 @@ impl Rollout {
             / n
     }
 
+    /// Adds `other`'s episodes and counts to these (one iteration's rollout of several
+    /// episodes per env).
+    pub fn absorb(&mut self, other: Rollout) {
+        self.trajectories.extend(other.trajectories);
+        self.candidates_drawn += other.candidates_drawn;
+        self.candidates_valid += other.candidates_valid;
+        self.no_valid_contact += other.no_valid_contact;
+        self.contacts_chosen += other.contacts_chosen;
+        self.contacts_refused += other.contacts_refused;
+        self.selection_draws += other.selection_draws;
+        self.selection_top_p_sum += other.selection_top_p_sum;
+        self.nan_resets += other.nan_resets;
+        self.workspace_resets += other.workspace_resets;
+        self.env_steps += other.env_steps;
+    }
+
     /// The mean over the draws of the most likely candidate's probability; `None` without a
     /// draw (greedy contacts, or no contact selection).
     pub fn selection_top_p(&self) -> Option<f64> {

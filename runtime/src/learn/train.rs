@@ -373,7 +373,8 @@ pub struct IterationMetrics {
     pub stopping_episodes: Option<usize>,
     pub confirm_success_rate: Option<f64>,
     /// The mean probability of the most likely candidate in the iteration's contact draws (1:
-    /// the argmax every time; K/N + (1 − K)/N: uniform); `None` without sampled contacts.
+    /// the argmax every time; 1/N: uniform over N valid candidates); `None` without sampled
+    /// contacts.
     pub selection_top_p: Option<f64>,
 }
 
@@ -566,16 +567,7 @@ impl Trainer {
                 (self.ppo.rollout_steps.max(1)).div_ceil(self.learner.episode_steps);
             for e in 0..episodes_per_env {
                 let seeds: Vec<u64> = seeds.iter().map(|s| s.wrapping_add(u64::from(e))).collect();
-                let r = run_episodes(&mut self.learner, &seeds, &acting, &mut rng)?;
-                all.trajectories.extend(r.trajectories);
-                all.candidates_drawn += r.candidates_drawn;
-                all.candidates_valid += r.candidates_valid;
-                all.no_valid_contact += r.no_valid_contact;
-                all.nan_resets += r.nan_resets;
-                all.workspace_resets += r.workspace_resets;
-                all.env_steps += r.env_steps;
-                all.selection_draws += r.selection_draws;
-                all.selection_top_p_sum += r.selection_top_p_sum;
+                all.absorb(run_episodes(&mut self.learner, &seeds, &acting, &mut rng)?);
             }
             all
         };
