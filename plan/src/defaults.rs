@@ -72,6 +72,8 @@ pub const TEMPERATURE: f64 = 0.1;
 pub const WARMUP_EPISODES: u32 = 20;
 pub const WARMUP_K: f64 = 0.9;
 pub const CONTACT_MARGIN: f64 = 0.005;
+/// 0: candidates are scored by V itself, as the paper does (`contact_sampler.selection_ema`).
+pub const SELECTION_EMA: f64 = 0.0;
 
 pub const CEM_POPULATION: u32 = 64;
 pub const CEM_ELITES: u32 = 8;

@@ -453,6 +453,14 @@ pub struct SamplerConfig {
     pub warmup_episodes: u32,
     pub warmup_k: f64,
     pub contact_margin: f64,
+    /// Decay per PPO update of the moving average of V's parameters that scores the candidates;
+    /// 0: V itself (the paper's; a plan without the key, and a plan.json keeps it out).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub selection_ema: f64,
+}
+
+fn is_zero(value: &f64) -> bool {
+    *value == 0.0
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -16,7 +16,7 @@ use zerobot_runtime::learn::episodes::{Learner, Sampling};
 use zerobot_runtime::learn::eval::{EvalHooks, evaluate, evaluate_observed};
 use zerobot_runtime::learn::net::{ActorCritic, host, matrix};
 use zerobot_runtime::learn::ppo::{Batch, Hyper, gae, gaussian_log_prob, update};
-use zerobot_runtime::learn::train::{TrainOptions, Trainer, training_device};
+use zerobot_runtime::learn::train::{TrainOptions, Trainer, load_policy, training_device};
 use zerobot_runtime::math::SplitMix64;
 use zerobot_runtime::{EnvConfig, Vector};
 
@@ -570,6 +570,72 @@ fn the_selection_figure_says_how_close_to_the_argmax_the_draws_come() {
     let half = top_p(0.5, 1e-6);
     assert!(half > 0.5 + 0.5 / 64.0 - 1e-9 && half < argmax, "{half}");
     assert!(half > uniform, "{half} {uniform}");
+}
+
+#[test]
+fn the_selection_critic_follows_v_as_a_moving_average_and_is_what_contacts_are_scored_by() {
+    let mut config = small_config(&["push"]);
+    config.train.action_space.sampler.selection_ema = 0.75;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut options = tiny_options(None);
+    options.envs = Some(4);
+    let mut trainer = Trainer::new(&config, "zerobot", dir.path(), &options).expect("trainer");
+    let critic = |model: &ActorCritic| {
+        model
+            .selection
+            .as_ref()
+            .expect("a selection critic")
+            .flat_parameters()
+    };
+    let probe = matrix(
+        (0..8 * trainer.learner.observation_size)
+            .map(|i| ((i * 37 % 17) as f32 - 8.0) / 4.0)
+            .collect(),
+        8,
+        trainer.learner.observation_size,
+        &trainer.model.log_std.val().device(),
+    );
+    // It starts as V.
+    let start = critic(&trainer.model);
+    assert_eq!(start, trainer.model.value.flat_parameters());
+    assert_eq!(
+        host(trainer.model.contact_values(probe.clone())),
+        host(trainer.model.values(probe.clone()))
+    );
+    // After an update: θ̄ = 0.75·θ̄₀ + 0.25·θ₁, parameter by parameter, where V moved to θ₁.
+    trainer.iterate().expect("an iteration");
+    let moved = trainer.model.value.flat_parameters();
+    assert_ne!(moved, start);
+    let averaged = critic(&trainer.model);
+    for ((got, old), new) in averaged.iter().zip(&start).zip(&moved) {
+        let expected = 0.75 * old + 0.25 * new;
+        assert!(
+            (got - expected).abs() <= 1e-6 * (1.0 + expected.abs()),
+            "{got} vs {expected}"
+        );
+    }
+    // Contacts are scored by it, not by V.
+    let scored = host(trainer.model.contact_values(probe.clone()));
+    assert_ne!(scored, host(trainer.model.values(probe.clone())));
+    // The checkpoint keeps it: what an evaluation loads scores contacts as the trainer did.
+    trainer.checkpoint().expect("checkpoint");
+    let (loaded, _) = load_policy(
+        dir.path(),
+        &config,
+        trainer.learner.observation_size,
+        trainer.learner.action_size,
+    )
+    .expect("load");
+    assert_eq!(critic(&loaded), averaged);
+    assert_eq!(host(loaded.contact_values(probe.clone())), scored);
+    // Without the key there is none, and V scores the contacts.
+    let plain =
+        Trainer::new(&small_config(&["push"]), "zerobot", dir.path(), &options).expect("trainer");
+    assert!(plain.model.selection.is_none());
+    assert_eq!(
+        host(plain.model.contact_values(probe.clone())),
+        host(plain.model.values(probe))
+    );
 }
 
 fn tiny_options(max_iterations: Option<u64>) -> TrainOptions {

@@ -195,4 +195,11 @@ pub struct ContactSamplerSpec {
     #[serde(default)]
     #[schemars(range(min = 0))]
     pub contact_margin: Option<Sp<f64>>,
+    /// Decay per PPO update of the selection critic: candidates are scored by an exponential
+    /// moving average of V's parameters (θ̄ ← d·θ̄ + (1 − d)·θ after every update), in training
+    /// and at test time, instead of by V itself; 0 to below 1. Default 0 (V itself, the paper's).
+    #[serde(default)]
+    #[schemars(range(min = 0))]
+    #[schemars(extend("exclusiveMaximum" = 1))]
+    pub selection_ema: Option<Sp<f64>>,
 }

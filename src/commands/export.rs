@@ -296,7 +296,8 @@ pub fn export_run(run_dir: &Path, output: &Path) -> Result<Vec<String>, String> 
     let model = burn::module::Module::valid(&model);
     let normalizer = Normalizer::from_running(&state.observations);
     let policy_layers = dense_layers(&model.policy);
-    let value_layers = dense_layers(&model.value);
+    // The network the policy chooses contacts by: the selection critic when the run has one.
+    let value_layers = dense_layers(model.contact_critic());
     let hidden: Vec<usize> = policy_layers.iter().skip(1).map(|l| l.input).collect();
     let metadata = [
         ("zerobot.task", plan.task.name.as_str()),
@@ -322,7 +323,7 @@ pub fn export_run(run_dir: &Path, output: &Path) -> Result<Vec<String>, String> 
             output: "value",
             normalizer: Some(&normalizer),
             layers: &value_layers,
-            doc: "ZeroBot value: raw state vector to V(s)",
+            doc: "ZeroBot value: raw state vector to V(s), the critic contacts are chosen by",
         },
         &metadata,
     )

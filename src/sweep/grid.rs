@@ -207,6 +207,8 @@ pub struct SamplerOverrides {
     pub warmup_k: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_margin: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub selection_ema: Option<f64>,
 }
 
 impl SamplerOverrides {
@@ -221,6 +223,7 @@ impl SamplerOverrides {
             warmup_episodes: s.warmup_episodes.as_ref().map(|v| v.value),
             warmup_k: s.warmup_k.as_ref().map(|v| v.value),
             contact_margin: s.contact_margin.as_ref().map(|v| v.value),
+            selection_ema: s.selection_ema.as_ref().map(|v| v.value),
         }
     }
 
@@ -238,6 +241,7 @@ impl SamplerOverrides {
             warmup_episodes,
             warmup_k,
             contact_margin,
+            selection_ema,
         } = *self;
         if let Some(v) = candidates {
             sampler.candidates = v;
@@ -256,6 +260,9 @@ impl SamplerOverrides {
         }
         if let Some(v) = contact_margin {
             sampler.contact_margin = v;
+        }
+        if let Some(v) = selection_ema {
+            sampler.selection_ema = v;
         }
     }
 }

@@ -235,5 +235,6 @@ fn lower_sampler(sampler: Option<&ContactSamplerSpec>) -> SamplerConfig {
         warmup_episodes: u(|s| &s.warmup_episodes, d::WARMUP_EPISODES),
         warmup_k: f(|s| &s.warmup_k, d::WARMUP_K),
         contact_margin: f(|s| &s.contact_margin, d::CONTACT_MARGIN),
+        selection_ema: f(|s| &s.selection_ema, d::SELECTION_EMA),
     }
 }

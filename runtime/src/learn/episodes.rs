@@ -542,7 +542,7 @@ pub fn network_sizes(config: &EnvConfig) -> Result<(usize, usize), BuildError> {
 }
 
 /// Samples candidates for the envs that `needs` (stage `stage[i]`'s contact types), scores them
-/// with V(s′) and picks one each: argmax at test time, else a draw from the softmax/uniform
+/// with V(s′) (the contact critic: the selection critic when the plan has one) and picks one each: argmax at test time, else a draw from the softmax/uniform
 /// mixture; each with the V(s′) it was scored with. `None` for an env with no valid candidate
 /// (or that needs none).
 pub fn choose_contacts(
@@ -601,7 +601,8 @@ pub fn choose_contacts(
     Ok(chosen)
 }
 
-/// V of `total` normalised imagined states (`rows`, row-major), in one batch.
+/// The contact critic's V of `total` normalised imagined states (`rows`, row-major), in one
+/// batch.
 fn batch_values(learner: &Learner, acting: &Acting, rows: Vec<f32>, total: usize) -> Vec<f32> {
     if total == 0 {
         return Vec::new();
@@ -610,7 +611,7 @@ fn batch_values(learner: &Learner, acting: &Acting, rows: Vec<f32>, total: usize
     host(
         acting
             .model
-            .values(matrix(rows, total, learner.observation_size, &device)),
+            .contact_values(matrix(rows, total, learner.observation_size, &device)),
     )
 }
 

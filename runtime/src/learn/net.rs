@@ -70,6 +70,48 @@ impl Mlp {
         x
     }
 
+    /// Every parameter's values, flattened in a fixed order (tests compare networks with it).
+    pub fn flat_parameters(&self) -> Vec<f32> {
+        let mut out = Vec::new();
+        self.visit_params(&mut |p| out.extend(p.values()));
+        out
+    }
+
+    /// A copy with fresh parameter ids and no autodiff history (an optimiser keyed by id never
+    /// mistakes it for the original).
+    fn detached_copy(&self) -> Mlp {
+        self.blend(self, 0.0)
+    }
+
+    /// `d·self + (1 − d)·other`, parameter by parameter (the same shapes), detached, with fresh
+    /// parameter ids.
+    fn blend(&self, other: &Mlp, d: f64) -> Mlp {
+        let mix2 = |a: &Param<Tensor<2>>, b: &Param<Tensor<2>>| {
+            Param::from_tensor(
+                (a.val().detach().mul_scalar(d) + b.val().detach().mul_scalar(1.0 - d)).detach(),
+            )
+        };
+        let mix1 = |a: &Param<Tensor<1>>, b: &Param<Tensor<1>>| {
+            Param::from_tensor(
+                (a.val().detach().mul_scalar(d) + b.val().detach().mul_scalar(1.0 - d)).detach(),
+            )
+        };
+        Mlp {
+            layers: self
+                .layers
+                .iter()
+                .zip(&other.layers)
+                .map(|(a, b)| Linear {
+                    weight: mix2(&a.weight, &b.weight),
+                    bias: match (&a.bias, &b.bias) {
+                        (Some(x), Some(y)) => Some(mix1(x, y)),
+                        _ => None,
+                    },
+                })
+                .collect(),
+        }
+    }
+
     fn visit_params(&self, f: &mut impl FnMut(ParamRef)) {
         for layer in &self.layers {
             f(ParamRef::Matrix(&layer.weight));
@@ -85,12 +127,28 @@ enum ParamRef<'a> {
     Vector(&'a Param<Tensor<1>>),
 }
 
-/// The policy and value networks and the policy's log standard deviation.
+impl ParamRef<'_> {
+    fn values(&self) -> Vec<f32> {
+        let data = match self {
+            ParamRef::Matrix(p) => p.val().into_data(),
+            ParamRef::Vector(p) => p.val().into_data(),
+        };
+        data.try_to_vec::<f32>().unwrap_or_default()
+    }
+}
+
+/// The policy and value networks and the policy's log standard deviation; with a selection
+/// critic, also the moving average of the value network that scores contact candidates.
 #[derive(Module, Debug)]
 pub struct ActorCritic {
     pub policy: Mlp,
     pub value: Mlp,
     pub log_std: Param<Tensor<1>>,
+    /// The selection critic (`contact_sampler.selection_ema` > 0): an exponential moving
+    /// average of `value`'s parameters, which scores the contact candidates in training and at
+    /// test time; `None`: `value` scores them (the paper's). Not trained by the loss: it only
+    /// follows `value` ([`ActorCritic::follow_value`]).
+    pub selection: Option<Mlp>,
 }
 
 impl ActorCritic {
@@ -113,12 +171,40 @@ impl ActorCritic {
             policy,
             value,
             log_std,
+            selection: None,
+        }
+    }
+
+    /// The networks with a selection critic that starts as a copy of `value` (with `false`,
+    /// without one).
+    pub fn with_selection_critic(mut self, enabled: bool) -> ActorCritic {
+        self.selection = enabled.then(|| self.value.detached_copy());
+        self
+    }
+
+    /// Moves the selection critic towards `value`: θ̄ ← `decay`·θ̄ + (1 − `decay`)·θ (after
+    /// each update). Nothing without a selection critic.
+    pub fn follow_value(&mut self, decay: f64) {
+        if let Some(selection) = &self.selection {
+            self.selection = Some(selection.blend(&self.value, decay));
         }
     }
 
     /// V(s) for a batch, `[batch]`.
     pub fn values(&self, observations: Tensor<2>) -> Tensor<1> {
         self.value.forward(observations).squeeze_dim::<1>(1)
+    }
+
+    /// The network that scores contact candidates: the selection critic, else `value`.
+    pub fn contact_critic(&self) -> &Mlp {
+        self.selection.as_ref().unwrap_or(&self.value)
+    }
+
+    /// The contact critic's values of a batch of imagined states, `[batch]`.
+    pub fn contact_values(&self, observations: Tensor<2>) -> Tensor<1> {
+        self.contact_critic()
+            .forward(observations)
+            .squeeze_dim::<1>(1)
     }
 
     /// Scales the gradients so that their global L2 norm (over every parameter) is at most
@@ -160,16 +246,14 @@ impl ActorCritic {
         f(ParamRef::Vector(&self.log_std));
     }
 
-    /// Every parameter's values, flattened in a fixed order (tests compare networks with it).
+    /// Every parameter's values (the selection critic's last), flattened in a fixed order
+    /// (tests compare networks with it).
     pub fn flat_parameters(&self) -> Vec<f32> {
         let mut out = Vec::new();
-        self.visit_params(&mut |p| {
-            let data = match p {
-                ParamRef::Matrix(p) => p.val().into_data(),
-                ParamRef::Vector(p) => p.val().into_data(),
-            };
-            out.extend(data.try_to_vec::<f32>().unwrap_or_default());
-        });
+        self.visit_params(&mut |p| out.extend(p.values()));
+        if let Some(selection) = &self.selection {
+            out.extend(selection.flat_parameters());
+        }
         out
     }
 }

@@ -482,7 +482,8 @@ impl Trainer {
             INITIAL_LOG_STD,
             options.seed,
             &device,
-        );
+        )
+        .with_selection_critic(config.train.action_space.sampler.selection_ema > 0.0);
         let state = TrainState {
             seed: options.seed,
             iteration: 0,
@@ -593,6 +594,8 @@ impl Trainer {
             &self.device,
         );
         self.model = model;
+        self.model
+            .follow_value(self.config.train.action_space.sampler.selection_ema);
         let update_s = started.elapsed().as_secs_f64() - rollout_s;
         // The statistics move after the update, so that the rollout and its update saw the same.
         if self.ppo.normalize_observations {
@@ -996,7 +999,8 @@ pub fn load_policy(
         INITIAL_LOG_STD,
         0,
         &device,
-    );
+    )
+    .with_selection_critic(config.train.action_space.sampler.selection_ema > 0.0);
     let (model, _, state) =
         load_checkpoint(&checkpoint_dir(run_dir), model, AdamConfig::new().init())?;
     Ok((model, state))
