@@ -357,7 +357,17 @@ fn a_target_kl_stops_the_update_after_the_epoch_that_passes_it() {
 
 #[test]
 fn a_resumed_run_repeats_the_next_update_exactly() {
-    let config = small_config(&["push"]);
+    resumed_run_repeats_the_next_update(0.0);
+}
+
+#[test]
+fn a_resumed_run_with_a_selection_critic_repeats_the_next_update_exactly() {
+    resumed_run_repeats_the_next_update(0.5);
+}
+
+fn resumed_run_repeats_the_next_update(selection_ema: f64) {
+    let mut config = small_config(&["push"]);
+    config.train.action_space.sampler.selection_ema = selection_ema;
     let dir = tempfile::tempdir().expect("tempdir");
     let options = TrainOptions {
         seed: 7,
