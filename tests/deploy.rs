@@ -170,6 +170,94 @@ fn the_exported_networks_compute_what_burn_computes_on_recorded_states() {
     );
 }
 
+#[test]
+fn a_run_with_a_selection_critic_exports_it_as_the_value_network() {
+    // A copy of slide_bowl with `selection_ema` and no baselines (acdc_nn's would need the mesh
+    // library beside it), beside copies of the files it names.
+    let task = std::fs::read_to_string("tasks/slide_bowl.yaml")
+        .unwrap()
+        .lines()
+        .filter(|line| !line.starts_with("baselines:"))
+        .collect::<Vec<_>>()
+        .join("\n")
+        .replace(
+            "  success_threshold: 0.8\n",
+            "  success_threshold: 0.8\n  contact_sampler:\n    selection_ema: 0.5\n",
+        );
+    assert!(task.contains("selection_ema: 0.5") && !task.contains("acdc_nn"));
+    let dir = tempfile::tempdir().unwrap();
+    for file in [
+        "slide_bowl/view/rgb.png",
+        "slide_bowl/view/depth.png",
+        "slide_bowl/view/mask.png",
+        "objects/bowl/generated.obj",
+        "objects/bowl/reference.obj",
+    ] {
+        let to = dir.path().join("assets").join(file);
+        std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+        std::fs::copy(Path::new("tasks/assets").join(file), to).unwrap();
+    }
+    let task_file = dir.path().join("slide_bowl_ema.yaml");
+    std::fs::write(&task_file, task).unwrap();
+    let run = tiny_run(task_file.to_str().unwrap(), dir.path());
+    let policy_dir = dir.path().join("policy");
+    let exported = zerobot(
+        &[
+            "export",
+            run.to_str().unwrap(),
+            "-o",
+            policy_dir.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_eq!(exported.status.code(), Some(0), "{}", stderr(&exported));
+
+    let config = run_config(&run);
+    assert_eq!(config.train.action_space.sampler.selection_ema, 0.5);
+    let learner = Learner::new(&config, 1, Some(1)).unwrap();
+    let context = learner.vec_env.context();
+    let states: Vec<Vec<f32>> = (0..4u64)
+        .map(|seed| Env::new(context, seed).state(context))
+        .collect();
+    let (model, stats) =
+        load_policy(&run, &config, learner.observation_size, learner.action_size).unwrap();
+    let model = burn::module::Module::valid(&model);
+    assert!(model.selection.is_some());
+    let normalized: Vec<f32> = states
+        .iter()
+        .flat_map(|s| stats.observations.normalize(s))
+        .collect();
+    let batch = || {
+        zerobot_runtime::learn::net::matrix(
+            normalized.clone(),
+            states.len(),
+            learner.observation_size,
+            &model.log_std.val().device(),
+        )
+    };
+    let contact = zerobot_runtime::learn::net::host(model.contact_values(batch()));
+    let value = zerobot_runtime::learn::net::host(model.values(batch()));
+    let onnx = tract_rows(
+        &std::fs::read(policy_dir.join("value.onnx")).unwrap(),
+        &states,
+    );
+    // value.onnx is what contacts are chosen by: the selection critic, which one update has
+    // moved only half way to V.
+    for (i, (a, b)) in onnx.iter().zip(&contact).enumerate() {
+        assert!(
+            (a - b).abs() <= 1e-5,
+            "value[{i}]: onnx {a} vs the selection critic {b}"
+        );
+    }
+    assert!(
+        contact
+            .iter()
+            .zip(&value)
+            .any(|(a, b)| (a - b).abs() > 1e-4),
+        "{contact:?} {value:?}"
+    );
+}
+
 /// The `zerobot act` process of `run`.
 struct Act {
     child: std::process::Child,
