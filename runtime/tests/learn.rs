@@ -16,7 +16,9 @@ use zerobot_runtime::learn::episodes::{Learner, Sampling};
 use zerobot_runtime::learn::eval::{EvalHooks, evaluate, evaluate_observed};
 use zerobot_runtime::learn::net::{ActorCritic, host, matrix};
 use zerobot_runtime::learn::ppo::{Batch, Hyper, gae, gaussian_log_prob, update};
-use zerobot_runtime::learn::train::{TrainOptions, Trainer, load_policy, training_device};
+use zerobot_runtime::learn::train::{
+    TrainOptions, Trainer, has_selection_critic, load_policy, training_device,
+};
 use zerobot_runtime::math::SplitMix64;
 use zerobot_runtime::{EnvConfig, Vector};
 
@@ -646,6 +648,10 @@ fn the_selection_critic_follows_v_as_a_moving_average_and_is_what_contacts_are_s
         host(plain.model.contact_values(probe.clone())),
         host(plain.model.values(probe))
     );
+    // Nor in an action space without contacts, where it would have nothing to score.
+    let mut cartesian = config.clone();
+    cartesian.train.action_space.kind = zerobot_plan::ActionKind::Cartesian;
+    assert!(has_selection_critic(&config) && !has_selection_critic(&cartesian));
 }
 
 fn tiny_options(max_iterations: Option<u64>) -> TrainOptions {

@@ -27,7 +27,7 @@ use crate::learn::ppo::{Batch, Hyper, UpdateStats, gae, update};
 use crate::learn::run_loop::{Iterate, StopRecord, run_loop};
 use crate::math::SplitMix64;
 use crate::world::EnvConfig;
-use zerobot_plan::{Algorithm, PpoConfig};
+use zerobot_plan::{ActionKind, Algorithm, PpoConfig};
 
 /// The policy's initial log standard deviation (σ ≈ 0.37 of the step limit).
 pub const INITIAL_LOG_STD: f32 = -1.0;
@@ -483,7 +483,7 @@ impl Trainer {
             options.seed,
             &device,
         )
-        .with_selection_critic(config.train.action_space.sampler.selection_ema > 0.0);
+        .with_selection_critic(has_selection_critic(config));
         let state = TrainState {
             seed: options.seed,
             iteration: 0,
@@ -982,6 +982,14 @@ pub fn load_checkpoint(
     Ok((model, optimizer, state))
 }
 
+/// Whether `config`'s networks carry a selection critic: `contact_sampler.selection_ema` > 0 in
+/// the contact action space, the one that scores candidates (a NoContAct variant of the same
+/// task has nothing for it to score).
+pub fn has_selection_critic(config: &EnvConfig) -> bool {
+    config.train.action_space.kind == ActionKind::Contact
+        && config.train.action_space.sampler.selection_ema > 0.0
+}
+
 /// Loads only the networks and the observation statistics (evaluation).
 pub fn load_policy(
     run_dir: &Path,
@@ -1000,7 +1008,7 @@ pub fn load_policy(
         0,
         &device,
     )
-    .with_selection_critic(config.train.action_space.sampler.selection_ema > 0.0);
+    .with_selection_critic(has_selection_critic(config));
     let (model, _, state) =
         load_checkpoint(&checkpoint_dir(run_dir), model, AdamConfig::new().init())?;
     Ok((model, state))
