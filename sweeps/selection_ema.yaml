@@ -19,7 +19,7 @@
 #   zerobot report docs/results/selection_ema/sweep -o docs/results/selection_ema
 version: 1
 sweep: selection_ema
-description: Contacts scored by a moving average of V (d = 0.9) against V itself, on every task.
+description: Contacts scored by a moving average of V (d = 0.9) against V itself, on the three slow tasks.
 tasks:
   - ../tasks/pull_from_shelf.yaml
 variants: [zerobot]
@@ -43,14 +43,8 @@ groups:
     training:
       contact_sampler:
         selection_ema: 0.9
-  - name: ema90_others
-    description: The selection critic at d = 0.9 on the tasks within it (kept only if no worse there).
-    tasks:
-      - ../tasks/slide_bowl.yaml
-      - ../tasks/novel_poses.yaml
-      - ../tasks/open_microwave.yaml
-      - ../tasks/multistage_book.yaml
-    seeds: [0, 1, 2, 3, 4]
-    training:
-      contact_sampler:
-        selection_ema: 0.9
+  # A second group, `ema90_others` (d = 0.9 on slide_bowl, novel_poses, open_microwave and
+  # multistage_book, the tasks within the criterion), was cancelled before it started: the
+  # first nine cells of `ema90` lost on four (pull_from_shelf s1 and s2, grasp_handle s0 and s1)
+  # and won on three, so d = 0.9 is not a default to check for regressions
+  # (docs/benchmarks.md, "The selection critic").
