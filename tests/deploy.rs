@@ -15,7 +15,8 @@ use zerobot_runtime::env::{Action, Env, EnvContext};
 use zerobot_runtime::error::EnvError;
 use zerobot_runtime::learn::episodes::{Learner, episode_horizon};
 use zerobot_runtime::learn::eval::eval_seeds;
-use zerobot_runtime::learn::train::load_policy;
+use zerobot_runtime::learn::net::ActorCritic;
+use zerobot_runtime::learn::train::{TrainState, load_policy};
 use zerobot_runtime::math::quat_wxyz;
 use zerobot_runtime::transfer::Judge;
 use zerobot_runtime::{EnvConfig, Pose, Rotation, Vector};
@@ -61,11 +62,8 @@ fn tract_rows(model: &[u8], rows: &[Vec<f32>]) -> Vec<f32> {
         .expect("f32 output")
 }
 
-#[test]
-fn the_exported_networks_compute_what_burn_computes_on_recorded_states() {
-    let run = run();
-    let out = tempfile::tempdir().unwrap();
-    let policy_dir = out.path().join("policy");
+/// `zerobot export RUN -o POLICY_DIR`, which must succeed.
+fn export(run: &Path, policy_dir: &Path) {
     let exported = zerobot(
         &[
             "export",
@@ -76,6 +74,32 @@ fn the_exported_networks_compute_what_burn_computes_on_recorded_states() {
         &[],
     );
     assert_eq!(exported.status.code(), Some(0), "{}", stderr(&exported));
+}
+
+/// Raw `states` normalised by a run's statistics, as one batch on `model`'s device.
+fn normalized_batch(
+    states: &[Vec<f32>],
+    stats: &TrainState,
+    model: &ActorCritic,
+) -> burn::tensor::Tensor<2> {
+    let rows: Vec<f32> = states
+        .iter()
+        .flat_map(|s| stats.observations.normalize(s))
+        .collect();
+    zerobot_runtime::learn::net::matrix(
+        rows,
+        states.len(),
+        stats.observations.mean.len(),
+        &model.log_std.val().device(),
+    )
+}
+
+#[test]
+fn the_exported_networks_compute_what_burn_computes_on_recorded_states() {
+    let run = run();
+    let out = tempfile::tempdir().unwrap();
+    let policy_dir = out.path().join("policy");
+    export(run, &policy_dir);
     let manifest: Value =
         serde_json::from_str(&std::fs::read_to_string(policy_dir.join("manifest.json")).unwrap())
             .unwrap();
@@ -118,19 +142,7 @@ fn the_exported_networks_compute_what_burn_computes_on_recorded_states() {
     let (model, state) =
         load_policy(run, &config, learner.observation_size, learner.action_size).unwrap();
     let model = burn::module::Module::valid(&model);
-    let device = model.log_std.val().device();
-    let normalized: Vec<f32> = states
-        .iter()
-        .flat_map(|s| state.observations.normalize(s))
-        .collect();
-    let batch = || {
-        zerobot_runtime::learn::net::matrix(
-            normalized.clone(),
-            states.len(),
-            learner.observation_size,
-            &device,
-        )
-    };
+    let batch = || normalized_batch(&states, &state, &model);
     let burn_means = zerobot_runtime::learn::net::host(model.policy.forward(batch()));
     let burn_values = zerobot_runtime::learn::net::host(model.values(batch()));
     let onnx_means = tract_rows(
@@ -201,16 +213,7 @@ fn a_run_with_a_selection_critic_exports_it_as_the_value_network() {
     std::fs::write(&task_file, task).unwrap();
     let run = tiny_run(task_file.to_str().unwrap(), dir.path());
     let policy_dir = dir.path().join("policy");
-    let exported = zerobot(
-        &[
-            "export",
-            run.to_str().unwrap(),
-            "-o",
-            policy_dir.to_str().unwrap(),
-        ],
-        &[],
-    );
-    assert_eq!(exported.status.code(), Some(0), "{}", stderr(&exported));
+    export(&run, &policy_dir);
 
     let config = run_config(&run);
     assert_eq!(config.train.action_space.sampler.selection_ema, 0.5);
@@ -223,18 +226,7 @@ fn a_run_with_a_selection_critic_exports_it_as_the_value_network() {
         load_policy(&run, &config, learner.observation_size, learner.action_size).unwrap();
     let model = burn::module::Module::valid(&model);
     assert!(model.selection.is_some());
-    let normalized: Vec<f32> = states
-        .iter()
-        .flat_map(|s| stats.observations.normalize(s))
-        .collect();
-    let batch = || {
-        zerobot_runtime::learn::net::matrix(
-            normalized.clone(),
-            states.len(),
-            learner.observation_size,
-            &model.log_std.val().device(),
-        )
-    };
+    let batch = || normalized_batch(&states, &stats, &model);
     let contact = zerobot_runtime::learn::net::host(model.contact_values(batch()));
     let value = zerobot_runtime::learn::net::host(model.values(batch()));
     let onnx = tract_rows(
