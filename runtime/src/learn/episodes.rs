@@ -542,8 +542,9 @@ pub fn network_sizes(config: &EnvConfig) -> Result<(usize, usize), BuildError> {
 }
 
 /// Samples candidates for the envs that `needs` (stage `stage[i]`'s contact types), scores them
-/// with V(s′) (the contact critic: the selection critic when the plan has one) and picks one each: argmax at test time, else a draw from the softmax/uniform
-/// mixture; each with the V(s′) it was scored with. `None` for an env with no valid candidate
+/// with V(s′) (the contact critic: the selection critic when the plan has one) and picks one
+/// each: argmax at test time, else a draw from the softmax/uniform mixture; each with the V(s′)
+/// it was scored with. `None` for an env with no valid candidate
 /// (or that needs none).
 pub fn choose_contacts(
     learner: &Learner,

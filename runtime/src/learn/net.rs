@@ -86,25 +86,15 @@ impl Mlp {
     /// `d·self + (1 − d)·other`, parameter by parameter (the same shapes), detached, with fresh
     /// parameter ids.
     fn blend(&self, other: &Mlp, d: f64) -> Mlp {
-        let mix2 = |a: &Param<Tensor<2>>, b: &Param<Tensor<2>>| {
-            Param::from_tensor(
-                (a.val().detach().mul_scalar(d) + b.val().detach().mul_scalar(1.0 - d)).detach(),
-            )
-        };
-        let mix1 = |a: &Param<Tensor<1>>, b: &Param<Tensor<1>>| {
-            Param::from_tensor(
-                (a.val().detach().mul_scalar(d) + b.val().detach().mul_scalar(1.0 - d)).detach(),
-            )
-        };
         Mlp {
             layers: self
                 .layers
                 .iter()
                 .zip(&other.layers)
                 .map(|(a, b)| Linear {
-                    weight: mix2(&a.weight, &b.weight),
+                    weight: mix(&a.weight, &b.weight, d),
                     bias: match (&a.bias, &b.bias) {
-                        (Some(x), Some(y)) => Some(mix1(x, y)),
+                        (Some(x), Some(y)) => Some(mix(x, y, d)),
                         _ => None,
                     },
                 })
@@ -120,6 +110,14 @@ impl Mlp {
             }
         }
     }
+}
+
+/// `d·a + (1 − d)·b`, detached, as a parameter with a fresh id (the sum is detached too: on the
+/// autodiff device only a leaf can be made to require gradients).
+fn mix<const D: usize>(a: &Param<Tensor<D>>, b: &Param<Tensor<D>>, d: f64) -> Param<Tensor<D>> {
+    Param::from_tensor(
+        (a.val().detach().mul_scalar(d) + b.val().detach().mul_scalar(1.0 - d)).detach(),
+    )
 }
 
 enum ParamRef<'a> {
