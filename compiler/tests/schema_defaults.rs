@@ -19,6 +19,7 @@ fn expected() -> Vec<(&'static str, String)> {
         ("ContactSamplerSpec.candidates", n(f64::from(d::CANDIDATES))),
         ("ContactSamplerSpec.contact_margin", n(d::CONTACT_MARGIN)),
         ("ContactSamplerSpec.selection_ema", n(d::SELECTION_EMA)),
+        ("ContactSamplerSpec.value_anchor", n(d::VALUE_ANCHOR)),
         ("ContactSamplerSpec.temperature", n(d::TEMPERATURE)),
         ("ContactSamplerSpec.uniform_k", n(d::UNIFORM_K)),
         (

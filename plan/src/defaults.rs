@@ -74,6 +74,8 @@ pub const WARMUP_K: f64 = 0.9;
 pub const CONTACT_MARGIN: f64 = 0.005;
 /// 0: candidates are scored by V itself, as the paper does (`contact_sampler.selection_ema`).
 pub const SELECTION_EMA: f64 = 0.0;
+/// 0: V's loss is the paper's, no anchor on the untaken candidates (`contact_sampler.value_anchor`).
+pub const VALUE_ANCHOR: f64 = 0.0;
 
 pub const CEM_POPULATION: u32 = 64;
 pub const CEM_ELITES: u32 = 8;

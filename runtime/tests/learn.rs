@@ -255,6 +255,7 @@ fn bandit_hyper(target_kl: Option<f32>) -> Hyper {
         entropy_coef: 0.0,
         max_grad_norm: 0.5,
         target_kl,
+        anchor_coef: 0.0,
     }
 }
 
@@ -359,17 +360,23 @@ fn a_target_kl_stops_the_update_after_the_epoch_that_passes_it() {
 
 #[test]
 fn a_resumed_run_repeats_the_next_update_exactly() {
-    resumed_run_repeats_the_next_update(0.0);
+    resumed_run_repeats_the_next_update(0.0, 0.0);
 }
 
 #[test]
 fn a_resumed_run_with_a_selection_critic_repeats_the_next_update_exactly() {
-    resumed_run_repeats_the_next_update(0.5);
+    resumed_run_repeats_the_next_update(0.5, 0.0);
 }
 
-fn resumed_run_repeats_the_next_update(selection_ema: f64) {
+#[test]
+fn a_resumed_run_with_a_value_anchor_repeats_the_next_update_exactly() {
+    resumed_run_repeats_the_next_update(0.0, 1.0);
+}
+
+fn resumed_run_repeats_the_next_update(selection_ema: f64, value_anchor: f64) {
     let mut config = small_config(&["push"]);
     config.train.action_space.sampler.selection_ema = selection_ema;
+    config.train.action_space.sampler.value_anchor = value_anchor;
     let dir = tempfile::tempdir().expect("tempdir");
     let options = TrainOptions {
         seed: 7,
@@ -652,6 +659,172 @@ fn the_selection_critic_follows_v_as_a_moving_average_and_is_what_contacts_are_s
     let mut cartesian = config.clone();
     cartesian.train.action_space.kind = zerobot_plan::ActionKind::Cartesian;
     assert!(has_selection_critic(&config) && !has_selection_critic(&cartesian));
+}
+
+/// V's values on `obs` (`n` rows of 2).
+fn values_of(
+    model: &ActorCritic,
+    obs: &[f32],
+    n: usize,
+    device: &burn::tensor::Device,
+) -> Vec<f32> {
+    host(model.valid().values(matrix(obs.to_vec(), n, 2, device)))
+}
+
+#[test]
+fn the_value_anchor_holds_v_on_its_rows_while_v_fits_the_returns_elsewhere() {
+    // V is fitted to a return of 3 on states with s₀ in [0.5, 1] while the anchor's rows, with
+    // s₀ in [−1, −0.5], hold their values from before the update.
+    let device = training_device();
+    let start = ActorCritic::new(2, 2, &[32, 32], -0.7, 1, &device);
+    let mut rng = SplitMix64::new(11);
+    let n = 256;
+    let mut region = |low: f64, high: f64| -> Vec<f32> {
+        (0..n)
+            .flat_map(|_| [rng.uniform(low, high) as f32, rng.uniform(-1.0, 1.0) as f32])
+            .collect()
+    };
+    let fitted = region(0.5, 1.0);
+    let anchored = region(-1.0, -0.5);
+    let before = values_of(&start, &anchored, n, &device);
+    let batch = Batch {
+        observation_size: 2,
+        action_size: 2,
+        observations: fitted.clone(),
+        actions: vec![0.0; 2 * n],
+        log_probs: vec![0.0; n],
+        advantages: vec![0.0; n],
+        returns: vec![3.0; n],
+        anchor_observations: anchored.clone(),
+        anchor_values: before.clone(),
+    };
+    let run = |anchor_coef: f32| {
+        let hyper = Hyper {
+            epochs: 30,
+            anchor_coef,
+            ..bandit_hyper(None)
+        };
+        let mut optimizer = AdamConfig::new().with_epsilon(1e-5).init();
+        update(
+            start.clone(),
+            &mut optimizer,
+            &batch,
+            &hyper,
+            &mut SplitMix64::new(12),
+            &device,
+        )
+    };
+    let drift = |model: &ActorCritic| {
+        let after = values_of(model, &anchored, n, &device);
+        after
+            .iter()
+            .zip(&before)
+            .map(|(a, b)| (a - b).abs())
+            .sum::<f32>()
+            / n as f32
+    };
+    let fit_error = |model: &ActorCritic| {
+        values_of(model, &fitted, n, &device)
+            .iter()
+            .map(|v| (v - 3.0).abs())
+            .sum::<f32>()
+            / n as f32
+    };
+    let start_error = fit_error(&start);
+    let (free, free_stats) = run(0.0);
+    let (held, held_stats) = run(10.0);
+    assert_eq!(free_stats.anchor_loss, None);
+    let anchor_loss = held_stats.anchor_loss.expect("an anchor loss");
+    assert!(
+        anchor_loss.is_finite() && anchor_loss >= 0.0,
+        "{anchor_loss}"
+    );
+    // Without the anchor, fitting one region drags V's values of the other along.
+    let (free_drift, held_drift) = (drift(&free), drift(&held));
+    assert!(
+        free_drift > 0.5,
+        "V moved {free_drift} on the unfitted rows"
+    );
+    assert!(
+        held_drift < 0.25 * free_drift,
+        "the anchor let V move {held_drift} on its rows (without it {free_drift})"
+    );
+    // And V still learns the returns where it was fitted.
+    let (free_error, held_error) = (fit_error(&free), fit_error(&held));
+    assert!(
+        free_error < 0.3 * start_error && held_error < 0.5 * start_error,
+        "distance to the returns: {start_error} before, {free_error} free, {held_error} anchored"
+    );
+}
+
+#[test]
+fn a_run_with_a_value_anchor_keeps_untaken_candidates_of_its_sampled_decisions() {
+    let mut config = small_config(&["push"]);
+    config.train.action_space.sampler.value_anchor = 1.0;
+    let learner_rows = |config: &EnvConfig, sampling: Sampling| {
+        let mut learner = Learner::new(config, 4, Some(1)).expect("learner");
+        let (model, stats) = common::untrained_policy(&learner, 3);
+        let acting = zerobot_runtime::learn::episodes::Acting {
+            model: &model,
+            observations: &stats,
+            sampling,
+            uniform_k: 0.5,
+            temperature: 0.1,
+            streams: zerobot_runtime::learn::episodes::Streams::Shared,
+        };
+        let seeds = [1, 2, 3, 4];
+        let rollout = zerobot_runtime::learn::episodes::run_episodes(
+            &mut learner,
+            &seeds,
+            &acting,
+            &mut SplitMix64::new(9),
+        )
+        .expect("episodes");
+        (rollout, learner.observation_size)
+    };
+    let (rollout, width) = learner_rows(&config, Sampling::TRAINING);
+    let decisions = rollout.contacts_chosen;
+    let rows = rollout.anchor_observations.len() / width;
+    assert_eq!(rows * width, rollout.anchor_observations.len());
+    // 16 candidates per decision: at most 15 untaken ones each, and some were valid.
+    assert!(
+        decisions > 0 && rows > 0,
+        "{decisions} decisions, {rows} rows"
+    );
+    assert!(
+        rows <= 15 * decisions,
+        "{rows} rows of {decisions} decisions"
+    );
+    assert!(rollout.anchor_observations.iter().all(|v| v.is_finite()));
+    // A greedy decision keeps none, nor does a run without the anchor.
+    assert!(
+        learner_rows(&config, Sampling::GREEDY)
+            .0
+            .anchor_observations
+            .is_empty()
+    );
+    let plain = small_config(&["push"]);
+    assert!(
+        learner_rows(&plain, Sampling::TRAINING)
+            .0
+            .anchor_observations
+            .is_empty()
+    );
+    // The trainer reports the anchor's loss; without the anchor the column stays empty.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut options = tiny_options(None);
+    options.envs = Some(4);
+    let mut trainer = Trainer::new(&config, "zerobot", dir.path(), &options).expect("trainer");
+    let m = trainer.iterate().expect("an iteration");
+    let loss = m
+        .update
+        .and_then(|u| u.anchor_loss)
+        .expect("an anchor loss");
+    assert!(loss.is_finite() && loss >= 0.0, "{loss}");
+    assert!(m.csv().ends_with(&format!(",{loss:.6}")), "{}", m.csv());
+    let mut plain_trainer = Trainer::new(&plain, "zerobot", dir.path(), &options).expect("trainer");
+    let m = plain_trainer.iterate().expect("an iteration");
+    assert!(m.update.is_some_and(|u| u.anchor_loss.is_none()) && m.csv().ends_with(','));
 }
 
 fn tiny_options(max_iterations: Option<u64>) -> TrainOptions {

@@ -209,6 +209,8 @@ pub struct SamplerOverrides {
     pub contact_margin: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub selection_ema: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub value_anchor: Option<f64>,
 }
 
 impl SamplerOverrides {
@@ -224,6 +226,7 @@ impl SamplerOverrides {
             warmup_k: s.warmup_k.as_ref().map(|v| v.value),
             contact_margin: s.contact_margin.as_ref().map(|v| v.value),
             selection_ema: s.selection_ema.as_ref().map(|v| v.value),
+            value_anchor: s.value_anchor.as_ref().map(|v| v.value),
         }
     }
 
@@ -242,6 +245,7 @@ impl SamplerOverrides {
             warmup_k,
             contact_margin,
             selection_ema,
+            value_anchor,
         } = *self;
         if let Some(v) = candidates {
             sampler.candidates = v;
@@ -263,6 +267,9 @@ impl SamplerOverrides {
         }
         if let Some(v) = selection_ema {
             sampler.selection_ema = v;
+        }
+        if let Some(v) = value_anchor {
+            sampler.value_anchor = v;
         }
     }
 }

@@ -236,5 +236,6 @@ fn lower_sampler(sampler: Option<&ContactSamplerSpec>) -> SamplerConfig {
         warmup_k: f(|s| &s.warmup_k, d::WARMUP_K),
         contact_margin: f(|s| &s.contact_margin, d::CONTACT_MARGIN),
         selection_ema: f(|s| &s.selection_ema, d::SELECTION_EMA),
+        value_anchor: f(|s| &s.value_anchor, d::VALUE_ANCHOR),
     }
 }

@@ -51,7 +51,15 @@ pub struct Learner {
     /// Whether a grasp's goal-flow base waits while the fingers close (the plan's
     /// `action_space.grasp_base_waits`).
     pub grasp_waits: bool,
+    /// Untaken candidates kept per sampled contact decision for the value anchor
+    /// ([`ANCHOR_CANDIDATES`] with the plan's `contact_sampler.value_anchor` > 0, else 0).
+    pub anchor_candidates: usize,
 }
+
+/// The untaken candidates a sampled contact decision keeps for the value anchor
+/// (`contact_sampler.value_anchor`): the first ones of its valid candidates, which are drawn at
+/// random, other than the one taken.
+pub const ANCHOR_CANDIDATES: usize = 16;
 
 impl Learner {
     pub fn new(
@@ -109,6 +117,11 @@ impl Learner {
             uniform_k: space.sampler.uniform_k,
             temperature: space.sampler.temperature,
             grasp_waits: space.grasp_base_waits,
+            anchor_candidates: if contact_mode && space.sampler.value_anchor > 0.0 {
+                ANCHOR_CANDIDATES
+            } else {
+                0
+            },
             vec_env,
         })
     }
@@ -320,6 +333,9 @@ pub struct Rollout {
     /// training's contacts come (`selection_top_p` in `metrics.csv`).
     pub selection_draws: usize,
     pub selection_top_p_sum: f64,
+    /// Normalised imagined states of candidates that sampled decisions did not take (row-major,
+    /// [`Learner::anchor_candidates`] per decision at most): the value anchor's rows.
+    pub anchor_observations: Vec<f32>,
     pub nan_resets: usize,
     pub workspace_resets: usize,
     pub env_steps: usize,
@@ -350,6 +366,7 @@ impl Rollout {
         self.contacts_refused += other.contacts_refused;
         self.selection_draws += other.selection_draws;
         self.selection_top_p_sum += other.selection_top_p_sum;
+        self.anchor_observations.extend(other.anchor_observations);
         self.nan_resets += other.nan_resets;
         self.workspace_resets += other.workspace_resets;
         self.env_steps += other.env_steps;
@@ -590,16 +607,39 @@ pub fn choose_contacts(
     let values = batch_values(learner, acting, rows, total);
     let mut offset = 0;
     let mut chosen = vec![None; needs.len()];
-    for (i, (candidates, _, _)) in per_env.into_iter().enumerate() {
+    for (i, (candidates, states, _)) in per_env.into_iter().enumerate() {
         if !needs[i] {
             continue;
         }
         let scores = &values[offset..offset + candidates.len()];
         offset += candidates.len();
-        chosen[i] = pick(acting, scores, rng, rollout)
-            .and_then(|k| Some((candidates.into_iter().nth(k)?, *scores.get(k)?)));
+        let k = pick(acting, scores, rng, rollout);
+        keep_anchors(learner, acting, &states, k, rollout);
+        chosen[i] = k.and_then(|k| Some((candidates.into_iter().nth(k)?, *scores.get(k)?)));
     }
     Ok(chosen)
+}
+
+/// Keeps the first [`Learner::anchor_candidates`] of a sampled decision's candidate `states`
+/// other than the `taken` one as the value anchor's rows (nothing for a greedy decision).
+fn keep_anchors(
+    learner: &Learner,
+    acting: &Acting,
+    states: &[Vec<f32>],
+    taken: Option<usize>,
+    rollout: &mut Rollout,
+) {
+    if learner.anchor_candidates == 0 || !acting.sampling.contacts {
+        return;
+    }
+    let untaken = states
+        .iter()
+        .enumerate()
+        .filter(|(j, _)| Some(*j) != taken)
+        .take(learner.anchor_candidates);
+    for (_, state) in untaken {
+        rollout.anchor_observations.extend_from_slice(state);
+    }
 }
 
 /// The contact critic's V of `total` normalised imagined states (`rows`, row-major), in one
@@ -720,13 +760,15 @@ fn choose_octree_contacts(
             .collect();
         let values = batch_values(learner, acting, rows, total);
         let mut offset = 0;
-        for (i, (found, _)) in per_env.iter().enumerate() {
+        for (i, (found, states)) in per_env.iter().enumerate() {
             let scores = &values[offset..offset + found.len()];
             offset += found.len();
             if cells[i].is_none() {
                 continue;
             }
-            match pick(acting, scores, rng, rollout) {
+            let k = pick(acting, scores, rng, rollout);
+            keep_anchors(learner, acting, states, k, rollout);
+            match k {
                 Some(k) => {
                     cells[i] = Some(found[k].0);
                     chosen[i] = Some((found[k].1, scores[k]));

@@ -22,6 +22,9 @@ pub struct Hyper {
     pub max_grad_norm: f32,
     /// Stop after the first epoch whose mean approximate KL exceeds this (`None`: every epoch).
     pub target_kl: Option<f32>,
+    /// Weight of the value anchor's loss beside the value loss (the plan's
+    /// `contact_sampler.value_anchor`; 0 or a batch without anchor rows: none).
+    pub anchor_coef: f32,
 }
 
 /// GAE(λ) over one trajectory segment: `values[t]` = V(s_t), `bootstrap` = V(s_T) after the
@@ -70,6 +73,11 @@ pub struct Batch {
     pub log_probs: Vec<f32>,
     pub advantages: Vec<f32>,
     pub returns: Vec<f32>,
+    /// The value anchor: normalised states (row-major, `observation_size` wide) whose V is held
+    /// at `anchor_values` (V's own before the update) by a loss weighted by
+    /// [`Hyper::anchor_coef`]; empty without one.
+    pub anchor_observations: Vec<f32>,
+    pub anchor_values: Vec<f32>,
 }
 
 impl Batch {
@@ -93,6 +101,8 @@ pub struct UpdateStats {
     pub approx_kl: f32,
     pub clip_fraction: f32,
     pub grad_norm: f32,
+    /// The value anchor's loss, ½·mean (V − V_before)² over its rows (`None` without anchor).
+    pub anchor_loss: Option<f32>,
 }
 
 /// `epochs` passes over `batch` in `minibatches` shuffled minibatches (the shuffle from `rng`).
@@ -113,16 +123,29 @@ pub fn update(
     let size = n.div_ceil(minibatches);
     let mut count = 0usize;
     let mut order: Vec<usize> = (0..n).collect();
+    // The anchor's rows are shuffled too and split into as many chunks as there are
+    // minibatches (none drawn without anchor: a run without one trains as before).
+    let anchors = if hyper.anchor_coef > 0.0 {
+        batch.anchor_values.len()
+    } else {
+        0
+    };
+    let mut anchor_order: Vec<usize> = (0..anchors).collect();
+    let mut anchor_loss = 0.0f32;
     for _ in 0..hyper.epochs.max(1) {
         // Fisher–Yates with our generator: the same seed gives the same minibatches.
-        for i in (1..n).rev() {
-            let j = (rng.next_u64() % (i as u64 + 1)) as usize;
-            order.swap(i, j);
-        }
+        shuffle(&mut order, rng);
+        shuffle(&mut anchor_order, rng);
+        let chunks = order.chunks(size).count();
+        let anchor_size = anchors.div_ceil(chunks).max(1);
+        let mut anchor_chunks = anchor_order.chunks(anchor_size);
         let (epoch_kl, epoch_count) = (stats.approx_kl, count);
         for chunk in order.chunks(size) {
-            let (next, mb) = minibatch_step(model, optimizer, batch, chunk, hyper, device);
+            let anchor_rows = anchor_chunks.next().unwrap_or(&[]);
+            let (next, mb) =
+                minibatch_step(model, optimizer, batch, chunk, anchor_rows, hyper, device);
             model = next;
+            anchor_loss += mb.anchor_loss.unwrap_or(0.0);
             stats.policy_loss += mb.policy_loss;
             stats.value_loss += mb.value_loss;
             stats.entropy += mb.entropy;
@@ -144,7 +167,15 @@ pub fn update(
     stats.approx_kl /= c;
     stats.clip_fraction /= c;
     stats.grad_norm /= c;
+    stats.anchor_loss = (anchors > 0).then_some(anchor_loss / c);
     (model, stats)
+}
+
+fn shuffle(order: &mut [usize], rng: &mut SplitMix64) {
+    for i in (1..order.len()).rev() {
+        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+        order.swap(i, j);
+    }
 }
 
 fn gather(source: &[f32], width: usize, rows: &[usize]) -> Vec<f32> {
@@ -160,6 +191,7 @@ fn minibatch_step(
     optimizer: &mut ModuleOptimizer,
     batch: &Batch,
     rows: &[usize],
+    anchor_rows: &[usize],
     hyper: &Hyper,
     device: &Device,
 ) -> (ActorCritic, UpdateStats) {
@@ -195,8 +227,28 @@ fn minibatch_step(
     let entropy = log_std
         .sum()
         .add_scalar((0.5 + LN_SQRT_2PI) * a_size as f32);
-    let loss = policy_loss.clone() + value_loss.clone().mul_scalar(hyper.value_coef)
+    let mut loss = policy_loss.clone() + value_loss.clone().mul_scalar(hyper.value_coef)
         - entropy.clone().mul_scalar(hyper.entropy_coef);
+    let mut anchor_loss = None;
+    if !anchor_rows.is_empty() {
+        let rows = anchor_rows.len();
+        let anchor_obs = matrix(
+            gather(&batch.anchor_observations, os, anchor_rows),
+            rows,
+            os,
+            device,
+        );
+        let held = vector(gather(&batch.anchor_values, 1, anchor_rows), device);
+        let anchor = (model.values(anchor_obs) - held)
+            .powi_scalar(2)
+            .mean()
+            .mul_scalar(0.5);
+        loss = loss
+            + anchor
+                .clone()
+                .mul_scalar(hyper.value_coef * hyper.anchor_coef);
+        anchor_loss = Some(anchor);
+    }
 
     let mut grads = GradientsParams::from_grads(loss.backward(), &model);
     let grad_norm = model.clip_global_norm(&mut grads, hyper.max_grad_norm);
@@ -223,6 +275,7 @@ fn minibatch_step(
         approx_kl,
         clip_fraction,
         grad_norm,
+        anchor_loss: anchor_loss.map(|a| a.into_scalar::<f32>()),
     };
     let model = optimizer.step(hyper.learning_rate, model, grads);
     (model, stats)

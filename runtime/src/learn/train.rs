@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{BuildError, EnvError};
 use crate::learn::episodes::{Acting, Learner, Rollout, Sampling, Streams, run_episodes};
-use crate::learn::net::ActorCritic;
+use crate::learn::net::{ActorCritic, host, matrix};
 use crate::learn::normalize::{RewardScaler, RunningMeanStd};
 use crate::learn::ppo::{Batch, Hyper, UpdateStats, gae, update};
 use crate::learn::run_loop::{Iterate, StopRecord, run_loop};
@@ -32,7 +32,7 @@ use zerobot_plan::{ActionKind, Algorithm, PpoConfig};
 /// The policy's initial log standard deviation (σ ≈ 0.37 of the step limit).
 pub const INITIAL_LOG_STD: f32 = -1.0;
 /// The columns of `metrics.csv`, in order.
-pub const METRICS_COLUMNS: &str = "iteration,wall_s,env_steps,episodes,success_rate,window_success_rate,eval_success_rate,mean_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,candidates_sampled,candidates_valid,no_valid_contact,nan_resets,workspace_resets,uniform_k,rollout_s,update_s,stopping_rule,stopping_episodes,confirm_success_rate,selection_top_p";
+pub const METRICS_COLUMNS: &str = "iteration,wall_s,env_steps,episodes,success_rate,window_success_rate,eval_success_rate,mean_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,candidates_sampled,candidates_valid,no_valid_contact,nan_resets,workspace_resets,uniform_k,rollout_s,update_s,stopping_rule,stopping_episodes,confirm_success_rate,selection_top_p,anchor_loss";
 
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
@@ -390,7 +390,7 @@ impl IterationMetrics {
             None => ",,,,,".to_owned(),
         };
         format!(
-            "{},{:.3},{},{},{:.4},{:.4},{},{:.5},{update},{},{},{},{},{},{},{:.3},{:.3},{},{},{},{}",
+            "{},{:.3},{},{},{:.4},{:.4},{},{:.5},{update},{},{},{},{},{},{},{:.3},{:.3},{},{},{},{},{}",
             self.iteration,
             self.wall_s,
             self.env_steps,
@@ -411,6 +411,11 @@ impl IterationMetrics {
             or_blank(self.stopping_episodes.map(|n| n.to_string())),
             or_blank(self.confirm_success_rate.map(|r| format!("{r:.4}"))),
             or_blank(self.selection_top_p.map(|p| format!("{p:.4}"))),
+            or_blank(
+                self.update
+                    .and_then(|u| u.anchor_loss)
+                    .map(|a| format!("{a:.6}"))
+            ),
         )
     }
 }
@@ -583,6 +588,7 @@ impl Trainer {
             entropy_coef: self.ppo.entropy_coef as f32,
             max_grad_norm: self.ppo.max_grad_norm as f32,
             target_kl: self.ppo.target_kl.map(|t| t as f32),
+            anchor_coef: self.config.train.action_space.sampler.value_anchor as f32,
         };
         let model = self.model.clone();
         let (model, stats) = update(
@@ -677,6 +683,21 @@ impl Trainer {
             batch.log_probs.extend(&t.log_probs);
             batch.advantages.extend(advantages);
             batch.returns.extend(returns);
+        }
+        // The value anchor's targets: V's values of the untaken candidates now, before the
+        // update (the networks that scored them in the rollout).
+        let anchors = rollout.anchor_observations.len() / self.learner.observation_size.max(1);
+        if anchors > 0 {
+            let model = self.model.valid();
+            let device = model.log_std.val().device();
+            let obs = matrix(
+                rollout.anchor_observations.clone(),
+                anchors,
+                self.learner.observation_size,
+                &device,
+            );
+            batch.anchor_values = host(model.values(obs));
+            batch.anchor_observations = rollout.anchor_observations.clone();
         }
         batch
     }

@@ -69,6 +69,7 @@ pub fn train_config(goal: Pose, success: SuccessConfig, articulated: bool) -> Tr
                 warmup_k: 0.9,
                 contact_margin: 0.005,
                 selection_ema: 0.0,
+                value_anchor: 0.0,
             },
         },
         reward: RewardConfig {
