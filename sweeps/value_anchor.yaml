@@ -6,9 +6,10 @@
 # concentrated draws reorder the candidates it stopped visiting (docs/benchmarks.md, "The
 # selection critic"); a slower critic for the selection (selection_ema) removed the collapse but
 # lagged where V was right and lost 5 of 10 cells. Probes (50 iterations, pull_from_shelf): at
-# β = 1 seed 1's greedy window went 9 13 35 52 38 14 24 45 52 55 % (the default's 3 14 20 23 16
+# β = 1 seed 1's greedy window went 9 12 35 52 38 14 24 45 52 55 % (the default's 3 14 20 23 16
 # and then 0 % from iteration 30 on), seed 4's 28 27 27 30 30 54 77 38 43 87 % and confirmed at
-# iteration 50 (the default at 105); β = 10 held seed 1 at 5–29 % until iteration 30.
+# iteration 50 (the default at 105); β = 10 held seed 1 at 5–29 % until iteration 25, then 43–74 %,
+# and seed 4 at 10–60 %.
 # The default group is push_up_ramp seed 2, a seed whose default was not yet measured at this
 # training code; the other defaults are runs of the same training code (β = 0 trains bit for bit
 # as before the key existed): pull_from_shelf's in docs/benchmarks.md ("A 20-episode value
