@@ -10,8 +10,8 @@
 # and then 0 % from iteration 30 on), seed 4's 28 27 27 30 30 54 77 38 43 87 % and confirmed at
 # iteration 50 (the default at 105); β = 10 held seed 1 at 5–29 % until iteration 25, then 43–74 %,
 # and seed 4 at 10–60 %.
-# The default group is push_up_ramp seed 2, a seed whose default was not yet measured at this
-# training code; the other defaults are runs of the same training code (β = 0 trains bit for bit
+# The default group is push_up_ramp seeds 2–4, seeds whose default was not yet measured at this
+# training code (seeds 3 and 4 added after the anchor's five push_up_ramp cells, to judge them); the other defaults are runs of the same training code (β = 0 trains bit for bit
 # as before the key existed): pull_from_shelf's in docs/benchmarks.md ("A 20-episode value
 # warm-up by default"), grasp_handle's in grasp_ppo's default group, push_up_ramp s0 and s1 in the
 # warm-up sweep's and the temperature sweep's. Judged on the iterations to the confirmed
@@ -25,7 +25,7 @@ description: V's values of untaken candidates held in its loss (β = 1) against 
 tasks:
   - ../tasks/push_up_ramp.yaml
 variants: [zerobot]
-seeds: [2]
+seeds: [2, 3, 4]
 time_limit_s: 400
 evaluation:
   envs: 256
