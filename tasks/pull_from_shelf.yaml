@@ -44,5 +44,12 @@ training:
   episode_steps: 20
   time_limit_s: 400
   success_threshold: 0.8
+  contact_sampler:
+    # The value anchor at β = 1, not the paper's loss (0): V's loss also holds its values of the
+    # candidates a sampled decision did not take (docs/learning.md, "The value anchor"). Without
+    # it the greedy success collapses when the value warm-up ends; with it seeds 0–4 confirmed
+    # 80 % after 35–125 iterations (median 60, 108.2 s) against 40–160 (median 120)
+    # (docs/benchmarks.md, "The value anchor", sweeps/value_anchor.yaml).
+    value_anchor: 1
 
 baselines: [zb_noprior, acdc_nn, oracle_mesh]
