@@ -45,3 +45,18 @@ groups:
     training:
       contact_sampler:
         value_anchor: 1
+  # Added after the first three groups finished (pull_from_shelf adopted β = 1 in its task file):
+  # the four tasks that meet the issue's 120 s median at the default, to see whether β = 1 could
+  # be the default. Their defaults are the runs of "A 20-episode value warm-up by default"
+  # (docs/benchmarks.md), the same training code.
+  - name: anchor1_passing
+    description: The value anchor at β = 1 on the four tasks that meet the 120 s median at the default.
+    tasks:
+      - ../tasks/slide_bowl.yaml
+      - ../tasks/open_microwave.yaml
+      - ../tasks/multistage_book.yaml
+      - ../tasks/novel_poses.yaml
+    seeds: [0, 1, 2, 3, 4]
+    training:
+      contact_sampler:
+        value_anchor: 1
