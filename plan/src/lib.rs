@@ -457,8 +457,8 @@ pub struct SamplerConfig {
     /// 0: V itself (the paper's; a plan without the key, and a plan.json keeps it out).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub selection_ema: f64,
-    /// Weight of the value anchor (V's values of untaken candidates held at their rollout-time
-    /// values in V's loss); 0: none (the paper's; a plan without the key, and a plan.json keeps
+    /// Weight of the value anchor (V's values of untaken candidates held at their values before
+    /// the update in V's loss); 0: none (the paper's; a plan without the key, and a plan.json keeps
     /// it out).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub value_anchor: f64,

@@ -203,9 +203,9 @@ pub struct ContactSamplerSpec {
     #[schemars(extend("exclusiveMaximum" = 1))]
     pub selection_ema: Option<Sp<f64>>,
     /// Weight of the value anchor: V's loss also holds V's values of candidates that the
-    /// rollout's contact decisions did not take (16 per decision) at what they were when the
-    /// rollout scored them, so that fitting V on the contacts training visits does not reorder
-    /// the ones it stopped visiting. Default 0 (none, the paper's).
+    /// rollout's contact decisions did not take (16 per decision) at their values before the
+    /// update, so that fitting V on the contacts training visits does not reorder the ones it
+    /// stopped visiting. Default 0 (none, the paper's).
     #[serde(default)]
     #[schemars(range(min = 0))]
     pub value_anchor: Option<Sp<f64>>,

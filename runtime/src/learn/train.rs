@@ -685,7 +685,8 @@ impl Trainer {
             batch.returns.extend(returns);
         }
         // The value anchor's targets: V's values of the untaken candidates now, before the
-        // update (the networks that scored them in the rollout).
+        // update. Computed here, not taken from the rollout's scores: with a selection critic
+        // those are the moving average's, and the anchor holds V itself.
         let anchors = rollout.anchor_observations.len() / self.learner.observation_size.max(1);
         if anchors > 0 {
             let model = self.model.valid();
